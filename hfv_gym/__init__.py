@@ -1,0 +1,40 @@
+"""hfv-gym: a Gymnasium benchmark of a variable-structure hypersonic vehicle's pitch control.
+
+>>> import gymnasium as gym, hfv_gym
+>>> env = gym.make("hfv_gym/HFV-v0", scenario="pitch-hybrid")
+>>> obs, info = env.reset(seed=0)
+>>> obs.shape
+(17,)
+"""
+
+from gymnasium.envs.registration import register
+
+from hfv_gym.core import DesignModel, EnvConfig, make_config
+from hfv_gym.observation import OBSERVATION_LABELS, Measurement, decode
+from hfv_gym.params import PRESETS, VehicleParams, make_params
+from hfv_gym.plant import (
+    dynamic_coefficients,
+    flight_path_angle,
+    linear_model,
+    normal_overload,
+    outputs,
+)
+from hfv_gym.scenarios import SCENARIOS, EpisodeDraw, Range, Scenario, get_scenario
+
+ENV_ID = "hfv_gym/HFV-v0"
+#: The paper's 20 s at the default dt = 0.01 s.
+MAX_EPISODE_STEPS = 2000
+
+register(
+    id=ENV_ID,
+    entry_point="hfv_gym.env:HFVEnv",
+    vector_entry_point="hfv_gym.vector_env:HFVVectorEnv",
+    max_episode_steps=MAX_EPISODE_STEPS,
+)
+
+__all__ = [
+    "DesignModel", "ENV_ID", "EnvConfig", "EpisodeDraw", "MAX_EPISODE_STEPS", "Measurement",
+    "OBSERVATION_LABELS", "PRESETS", "Range", "SCENARIOS", "Scenario", "VehicleParams", "decode",
+    "dynamic_coefficients", "flight_path_angle", "get_scenario", "linear_model", "make_config",
+    "make_params", "normal_overload", "outputs",
+]  # fmt: skip

@@ -1,0 +1,82 @@
+"""Vehicle parameters of the longitudinal HFV model (paper Table 2, Remark 1, eqs 7-14).
+
+Every quantity is a field of a frozen dataclass, with its unit in the comment. Presets are named
+records; a variant is made with :func:`make_params` (or ``dataclasses.replace``), never by mutation.
+
+The aerodynamic coefficients are an ASSUMPTION: the paper's Table 1 is missing. They are the NASA
+winged-cone curve fits (as used by Wang and Stengel, 2000) at Mach 15 and alpha = 3.25 deg, with a
+small hypothetical ``Cm_alphadot`` so that every term of eq 3 is live (``design/model.md`` section 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+#: Speed of sound used for the paper's "7 Ma" (m/s).
+SPEED_OF_SOUND = 340.294
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Physical and aerodynamic parameters of the rigid vehicle at one trim point.
+
+    Static derivatives are per degree (eqs 7-10 multiply them by 57.3); rate derivatives are per
+    ``q b / V`` as eqs 11-12 imply.
+    """
+
+    m: float = 9101.44  # vehicle mass, kg (Table 2)
+    Iy0: float = 65073.8  # nominal pitch moment of inertia, kg m^2 (Table 2)
+    S: float = 27.03  # reference wing area, m^2 (Table 2)
+    dS_max: float = 3.21  # bound on the variable-structure area change, m^2 (eq 17)
+    b: float = 9.144  # "span", used as the reference length of eqs 9-12, m (Table 2)
+    P0: float = 15.1  # thrust-like term of eq 7, kg (eq 13)
+    alpha0_deg: float = 3.25  # trim angle of attack, deg (Remark 1)
+    g: float = 9.806  # gravitational acceleration, m/s^2 (eq 14)
+    V: float = 7 * SPEED_OF_SOUND  # trim speed, m/s (Table 2: Mach 7)
+    rho: float = 1.312  # air density, kg/m^3 (Table 2)
+    l_xs: float = 0.0  # distance from the centre of gravity to the overload sensor, m (eq 78)
+    # ASSUMED aerodynamic coefficients (Table 1 is missing from the paper).
+    Cz_alpha: float = 0.010826  # lift-curve slope, 1/deg
+    Cz_delta_e: float = 5.253e-4  # lift due to elevator, 1/deg
+    Cm_alpha: float = 6.02e-5  # pitching moment slope, 1/deg (positive: statically unstable)
+    Cm_delta_e: float = -5.096e-4  # elevator effectiveness, 1/deg
+    Cm_alphadot: float = -0.02  # alpha-dot damping, per (alphadot b / V) (hypothetical)
+    Cm_q: float = -0.1168  # pitch damping, per (q b / V)
+
+    def __post_init__(self) -> None:
+        for name in ("m", "Iy0", "S", "dS_max", "b", "V", "rho", "g"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"VehicleParams.{name} must be finite and > 0, got {value!r}")
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not math.isfinite(value):
+                raise ValueError(f"VehicleParams.{field.name} must be finite, got {value!r}")
+        if self.dS_max >= self.S:
+            raise ValueError(f"dS_max ({self.dS_max}) must be smaller than S ({self.S})")
+
+
+#: The paper contradicts itself on the flight condition; both readings are presets.
+PRESETS: dict[str, VehicleParams] = {
+    # Table 2, used by the paper's simulation section: Mach 7, rho = 1.312 kg/m^3.
+    "table2": VehicleParams(),
+    # Remark 1 and eq 14: V* = 5104.41 m/s, rho = rho0 g with rho0 = 0.1249 kgf s^2/m^4.
+    "remark1": VehicleParams(V=5104.41, rho=0.1249 * 9.806),
+}
+
+
+def make_params(preset: str = "table2", **overrides: float) -> VehicleParams:
+    """Return the named preset with any field overridden.
+
+    >>> make_params("table2", Iy0=70000.0).Iy0
+    70000.0
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"unknown parameter preset {preset!r}; valid presets: {sorted(PRESETS)}")
+    valid = {f.name for f in dataclasses.fields(VehicleParams)}
+    unknown = sorted(set(overrides) - valid)
+    if unknown:
+        raise ValueError(f"unknown VehicleParams field(s) {unknown}; valid fields: {sorted(valid)}")
+    return dataclasses.replace(PRESETS[preset], **overrides)

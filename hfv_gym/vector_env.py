@@ -1,0 +1,368 @@
+"""A native batched ``gymnasium.vector.VectorEnv`` of ``HFV-v0``: numpy over environments.
+
+Reached by ``gymnasium.make_vec("hfv_gym/HFV-v0", num_envs=N, vectorization_mode=
+"vector_entry_point")``. The arrays are feature-major (``(5, N)`` plant states, ``(5, 6, N)``
+one-step maps) so every operation runs over contiguous rows of N environments. Sub-environment
+``i`` reset with seed ``s + i`` follows the same trajectory as ``HFVEnv`` reset with that seed:
+both draw the episode from the same generator stream and step with the same exact maps
+(:func:`hfv_gym.core.episode_maps`, :func:`hfv_gym.integration.morph_step`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from hfv_gym.core import (
+    DesignModel,
+    design_model,
+    episode_map,
+    initial_plant_states,
+    make_config,
+    validate_draws,
+)
+from hfv_gym.env import validate_action
+from hfv_gym.integration import MORPH_SETTLED, morph_step
+from hfv_gym.observation import N_OBS, OBS_BOUND, RAD_TO_DEG
+from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
+from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
+from hfv_gym.streams import noise_keys, normals, uniforms
+
+
+class HFVVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` copies of :class:`hfv_gym.env.HFVEnv`, stepped together.
+
+    Arguments are those of ``HFVEnv`` plus ``num_envs``, ``max_episode_steps`` (default: the
+    scenario's duration over ``dt``) and ``autoreset_mode`` (Gymnasium's ``NEXT_STEP`` by default;
+    ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as stable-baselines3 needs).
+    ``info`` is a dict of arrays with a leading ``num_envs`` axis (keys as in ``HFVEnv``).
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str | Scenario = "paper-hybrid",
+        dt: float = 0.01,
+        preset: str | None = None,
+        params=None,
+        elevator_limit_deg: float = 10.0,
+        elevator_rate_limit_deg: float | None = None,
+        sensor_noise: float | None = None,
+        alpha_limit_deg: float = 30.0,
+        theta_limit_deg: float = 30.0,
+        morph_rate: float = 1000.0,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+    ) -> None:
+        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use hfv-view (rerun)")
+        self.config = make_config(
+            scenario, dt=dt, preset=preset, params=params,
+            elevator_limit_deg=elevator_limit_deg, elevator_rate_limit_deg=elevator_rate_limit_deg,
+            sensor_noise=sensor_noise, alpha_limit_deg=alpha_limit_deg,
+            theta_limit_deg=theta_limit_deg, morph_rate=morph_rate,
+        )  # fmt: skip
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        if self.autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}")
+        self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
+        self.num_envs = int(num_envs)
+        if max_episode_steps is None:
+            max_episode_steps = self.config.steps_per_episode
+        if not (isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps >= 1):
+            raise ValueError(f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}")
+        self.max_episode_steps = int(max_episode_steps)
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.single_observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (N_OBS,), np.float32)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.render_mode = None
+
+        N = self.num_envs
+        scenario = self.config.scenario
+        tracked = scenario.tracked
+        self._tracked_indices = tuple(i for i in (0, 1, 2) if tracked[i])
+        self._keys = np.zeros(N, dtype=np.int64)  # stream key of each sub-environment
+        self._episodes = np.zeros(N, dtype=np.int64)  # episode counter since its last seeding
+        self._seeded = False
+        self._draws: DrawBatch | None = None
+        # Feature-major arrays; arrays handed out in info are replaced, never written in place.
+        self._z = np.zeros((5, N))
+        self._k = np.zeros(N, dtype=np.int64)
+        self._u = np.zeros(N)
+        self._a_prev = np.zeros(N)
+        self._dS = np.zeros(N)
+        self._x_c = np.zeros((3, N))
+        self._cmd_index = np.full(N, -1)
+        self._next_cmd_time = np.full(N, np.inf)
+        self._morph_start = np.full(N, np.inf)
+        self._morph_end = np.full(N, np.inf)
+        self._amplitude = np.zeros((3, N))
+        self._noisy = scenario.sensor_noise.high > 0
+        self._noise_keys = np.zeros(N, dtype=np.uint64)
+        self._noise_std = np.zeros((3, N))
+        self._x_meas_prev = np.zeros((3, N))
+        self._autoreset = np.zeros(N, dtype=bool)
+        # Feature-major observation buffer, handed out as a transposed copy: every write is a
+        # contiguous row. Slow rows (references, dS, mask) are written only when they change.
+        self._obs = np.zeros((N_OBS, N), dtype=np.float32)
+        self._obs[14:17] = np.array(tracked, dtype=np.float32)[:, None]
+        self._zu = np.zeros((6, N))
+        self._Phi = np.zeros((5, 6, N))
+        self._next_event = 0.0  # earliest pending command or morph time over all envs
+
+    def design_model(self) -> DesignModel:
+        """The nominal design model for classical controllers (no hidden draw)."""
+        return design_model(self.config)
+
+    @property
+    def draws(self) -> DrawBatch:
+        """The current episodes' draws (hidden truth: for evaluation and logging only)."""
+        return self._draws
+
+    # -- reset -------------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        """Reset every sub-environment: sub-environment ``i`` gets ``seed + i`` (or ``seed[i]``).
+
+        ``options={"draws": [EpisodeDraw, ...]}`` (or a ``DrawBatch``) forces the episodes' draws.
+        """
+        N = self.num_envs
+        if seed is None:
+            seeds = [None] * N
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(N)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != N:
+                raise ValueError(f"seed list must have num_envs = {N} entries, got {len(seeds)}")
+        for i, s in enumerate(seeds):
+            if s is not None:
+                self._keys[i], self._episodes[i] = int(s), 0
+            elif not self._seeded:
+                self._keys[i] = int(seeding.np_random(None)[0].integers(2**62))
+            else:
+                self._episodes[i] += 1
+        self._seeded = True
+        forced = (options or {}).get("draws")
+        if forced is not None:
+            if not isinstance(forced, DrawBatch):
+                forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands)
+            if len(forced) != N:
+                raise ValueError(f"options['draws'] must have num_envs = {N} entries, got {len(forced)}")
+        self._draws = None
+        self._reset_envs(np.arange(N), forced)
+        self._autoreset = np.zeros(N, dtype=bool)
+        return self._observe(), self._info()
+
+    def _reset_envs(self, idx: np.ndarray, forced: DrawBatch | None = None) -> None:
+        scenario, cfg = self.config.scenario, self.config
+        if forced is not None:
+            draws = forced
+        else:
+            U = uniforms(self._keys[idx], self._episodes[idx], scenario.n_uniforms)
+            draws = scenario.sample_batch(U)
+        validate_draws(cfg, draws)
+        if self._draws is None:
+            self._draws = draws
+        else:
+            self._draws = _replace_rows(self._draws, idx, draws)
+        Phi = episode_map(cfg, draws, 0.0)  # (n, 5, 6); the post-morph map is made on the way
+        self._Phi[:, :, idx] = Phi.transpose(1, 2, 0)
+        z = self._z.copy()
+        z[:, idx] = initial_plant_states(draws).T
+        self._z = z
+        self._morph_start[idx] = draws.morph_time
+        self._morph_end[idx] = draws.morph_time + MORPH_SETTLED / cfg.morph_rate
+        dS = self._dS.copy()
+        dS[idx] = np.where(draws.morph_time <= 0.0, draws.morph_amplitude, 0.0)
+        self._dS = dS
+        self._amplitude[:, idx] = draws.disturbance_amplitude.T
+        self._cmd_index[idx] = -1
+        x_c = self._x_c.copy()
+        x_c[:, idx] = 0.0
+        self._x_c = x_c
+        self._next_cmd_time[idx] = draws.command_times[:, 0]
+        self._k[idx] = 0
+        u = self._u.copy()
+        u[idx] = 0.0
+        self._u = u
+        self._a_prev[idx] = 0.0
+        self._obs[3:6, idx] = 0.0
+        self._obs[12, idx] = self._dS[idx] / cfg.params.dS_max
+        self._next_event = min(self._next_cmd_time.min(), self._morph_start.min())
+        if self._noisy:
+            self._noise_keys[idx] = noise_keys(self._keys[idx], self._episodes[idx])
+            self._noise_std[:, idx] = draws.sensor_noise.T
+        self._x_meas_prev[:, idx] = self._measure()[:, idx]  # zero rate estimate at reset
+
+    # -- step --------------------------------------------------------------------------------
+
+    def step(self, actions):
+        N, cfg = self.num_envs, self.config
+        a = np.asarray(actions, dtype=np.float64).reshape(-1)
+        if a.shape != (N,) or not math.isfinite(a.sum()):
+            a = validate_action(actions, N)[:, 0]  # raises with the details
+        u = np.minimum(np.maximum(a, -1.0), 1.0) * cfg.elevator_limit
+        if cfg.elevator_rate_limit is not None:
+            du = cfg.elevator_rate_limit * cfg.dt
+            u = np.clip(u, self._u - du, self._u + du)
+        zu = self._zu
+        zu[:5] = self._z
+        zu[5] = u
+        z = np.einsum("ijn,jn->in", self._Phi, zu)  # exact zero-order-hold step
+        t_last = self._k.max() * cfg.dt
+        if t_last + cfg.dt > self._next_event:
+            t0 = self._k * cfg.dt
+            crossing = (t0 + cfg.dt > self._morph_start) & (t0 < self._morph_end)
+            if crossing.any():
+                self._morph(np.flatnonzero(crossing), t0, z, u)
+        self._z = z
+        self._k += 1
+        self._u = u
+        just_reset = self._autoreset
+        any_reset = just_reset.any()
+        if any_reset:
+            self._episodes[just_reset] += 1
+            self._reset_envs(np.flatnonzero(just_reset))
+        obs = self._observe()
+        a_applied = u * (1.0 / cfg.elevator_limit)
+        err = np.abs(self._e)
+        terms = np.exp(err * (-1.0 / E_SHARP))
+        terms += np.maximum(0.0, 1.0 - err * (1.0 / E_WIDE))
+        slew = a_applied - self._a_prev
+        reward = terms.sum(axis=0) * (0.5 / len(self._tracked_indices))
+        reward -= W_ACTION * a_applied**2 + W_SLEW * slew**2  # hfv_gym.reward.step_reward
+        self._a_prev = a_applied
+        terminated = (np.abs(z[0]) > cfg.alpha_limit) | (np.abs(z[2]) > cfg.theta_limit)
+        truncated = self._k >= self.max_episode_steps
+        if any_reset:
+            reward[just_reset] = 0.0
+            terminated[just_reset] = False
+            truncated[just_reset] = False
+            self._a_prev[just_reset] = 0.0
+        info = self._info()
+        done = terminated | truncated
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            if done.any():
+                final = {"final_obs": obs, "final_info": info, "_final_obs": done, "_final_info": done}
+                self._episodes[done] += 1
+                self._reset_envs(np.flatnonzero(done))
+                obs = self._observe(update_rate=False)
+                info = {**self._info(), **final}
+        else:
+            self._autoreset = done
+        return obs, reward, terminated, truncated, info
+
+    # -- pieces ------------------------------------------------------------------------------
+
+    def _morph(self, idx: np.ndarray, t0: np.ndarray, z: np.ndarray, u: np.ndarray) -> None:
+        """Integrate the episodes ``idx`` whose step overlaps the morph (rare; batched)."""
+        cfg = self.config
+        draws = _rows(self._draws, idx)
+        z[:, idx] = morph_step(cfg.params, draws, cfg.morph_rate, t0[idx], cfg.dt,
+                               self._z[:, idx].T, u[idx]).T  # fmt: skip
+        t1 = t0[idx] + cfg.dt
+        dS = self._dS.copy()
+        dS[idx] = np.where(
+            t1 >= draws.morph_time,
+            draws.morph_amplitude * np.tanh(cfg.morph_rate * np.maximum(t1 - draws.morph_time, 0.0)),
+            0.0,
+        )  # eq 80
+        self._dS = dS
+        self._obs[12, idx] = dS[idx] / cfg.params.dS_max
+        settled = t1 >= self._morph_end[idx]
+        if settled.any():
+            done = idx[settled]
+            Phi = episode_map(cfg, _rows(draws, np.flatnonzero(settled)), draws.morph_amplitude[settled])
+            self._Phi[:, :, done] = Phi.transpose(1, 2, 0)
+            self._morph_start[done] = np.inf
+            self._morph_end[done] = np.inf
+            self._next_event = min(self._next_cmd_time.min(), self._morph_start.min())
+
+    def _update_commands(self, due: np.ndarray, t: np.ndarray) -> None:
+        idx = np.flatnonzero(due)
+        times = self._draws.command_times[idx]
+        j = (times <= t[idx, None] + 1e-9).sum(axis=1) - 1
+        x_c = self._x_c.copy()
+        x_c[:, idx] = self._draws.command_values[idx, j].T
+        self._x_c = x_c
+        self._cmd_index[idx] = j
+        nxt = j + 1
+        self._next_cmd_time[idx] = np.where(
+            nxt < times.shape[1], times[np.arange(len(idx)), np.minimum(nxt, times.shape[1] - 1)], np.inf
+        )
+        self._obs[3:6, idx] = x_c[:, idx] * RAD_TO_DEG
+        self._next_event = min(self._next_cmd_time.min(), self._morph_start.min())
+
+    def _measure(self) -> np.ndarray:
+        x = self._z[:3]
+        if not self._noisy:
+            return x
+        return x + normals(self._noise_keys, self._k).T * self._noise_std
+
+    def _observe(self, update_rate: bool = True) -> np.ndarray:
+        """Observations ``(N, 17)``, the layout of :mod:`hfv_gym.observation`.
+
+        Also leaves the tracking errors of the tracked channels in ``self._e`` for the reward.
+        """
+        cfg = self.config
+        if self._k.max() * cfg.dt >= self._next_event - 1e-9:
+            t = self._k * cfg.dt
+            due = t >= self._next_cmd_time - 1e-9
+            if due.any():
+                self._update_commands(due, t)
+        x = self._measure()
+        obs = self._obs
+        rows = self._tracked_indices
+        if len(rows) == 3:
+            e = x - self._x_c
+            np.multiply(e, RAD_TO_DEG, out=obs[6:9])
+        else:
+            e = x[rows, :] - self._x_c[rows, :]
+            for j, i in enumerate(rows):
+                np.multiply(e[j], RAD_TO_DEG, out=obs[6 + i])
+        self._e = e
+        np.multiply(x, RAD_TO_DEG, out=obs[0:3])
+        if update_rate:
+            rate = x - self._x_meas_prev
+            np.multiply(rate, RAD_TO_DEG / cfg.dt, out=obs[9:12])
+            self._x_meas_prev = x
+        else:
+            obs[9:12, self._k == 0] = 0.0
+        np.multiply(self._u, 1.0 / cfg.elevator_limit, out=obs[13])
+        return obs.copy().T
+
+    def _info(self) -> dict:
+        return {
+            "t": self._k * self.config.dt,
+            "state": self._z[:3].T,
+            "elevator": self._u,
+            "dS": self._dS,
+            "disturbance": (self._amplitude * self._z[3]).T,
+            "reference": self._x_c.T,
+            "inertia": self._draws.inertia,
+            "d_mu": self._draws.d_mu,
+        }
+
+
+def _rows(draws: DrawBatch, idx) -> DrawBatch:
+    return DrawBatch(**{f.name: getattr(draws, f.name)[idx] for f in dataclasses.fields(DrawBatch)})
+
+
+def _replace_rows(draws: DrawBatch, idx, new: DrawBatch) -> DrawBatch:
+    fields = {}
+    for f in dataclasses.fields(DrawBatch):
+        column = getattr(draws, f.name).copy()
+        column[idx] = getattr(new, f.name)
+        fields[f.name] = column
+    return DrawBatch(**fields)
