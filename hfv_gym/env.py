@@ -17,7 +17,7 @@ from hfv_gym.core import (
     make_config,
     validate_draws,
 )
-from hfv_gym.integration import MORPH_SETTLED, morph_step
+from hfv_gym.integration import MORPH_SETTLED, advance, morph_step
 from hfv_gym.observation import N_OBS, OBS_BOUND, RAD_TO_DEG
 from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
 from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
@@ -26,7 +26,10 @@ from hfv_gym.streams import noise_keys, normals, uniforms
 
 def validate_action(action: Any, n: int | None = None) -> np.ndarray:
     """Return the action as a float64 array of shape ``(1,)`` (or ``(n, 1)``) or raise ValueError."""
-    a = np.asarray(action, dtype=np.float64)
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"action must be numeric, got {action!r}") from err
     expected = (1,) if n is None else (n, 1)
     if a.shape != expected:
         if n is not None and a.shape == (n,):
@@ -169,8 +172,7 @@ class HFVEnv(gym.Env):
         validate_draws(cfg, draws)
         self._draws = draws
         self.draw = draws.draw(0)
-        Phi = episode_map(cfg, draws, 0.0)[0]
-        self._Phi_z, self._Phi_u = Phi[:, :5].copy(), Phi[:, 5].copy()
+        self._set_map(episode_map(cfg, draws, 0.0)[0])
         self._morph_start = float(draws.morph_time[0])
         self._morph_end = self._morph_start + MORPH_SETTLED / cfg.morph_rate
         self._morph_pending = math.isfinite(self._morph_start)
@@ -203,11 +205,13 @@ class HFVEnv(gym.Env):
             draws = self._draws
             self._z = morph_step(cfg.params, draws, cfg.morph_rate, t0, cfg.dt, self._z[None], [u])[0]
             if t0 + cfg.dt >= self._morph_end:
-                Phi = episode_map(cfg, draws, draws.morph_amplitude)[0]
-                self._Phi_z, self._Phi_u = Phi[:, :5].copy(), Phi[:, 5].copy()
+                self._set_map(episode_map(cfg, draws, draws.morph_amplitude)[0])
                 self._morph_pending = False
         else:
-            self._z = self._Phi_z @ self._z + self._Phi_u * u
+            zu = self._zu
+            zu[:5, 0] = self._z
+            zu[5, 0] = u
+            self._z = advance(self._Phi, zu)[:, 0]
         self._k += 1
         self._u = u
         obs, abs_error = self._observe()
@@ -227,6 +231,12 @@ class HFVEnv(gym.Env):
         return obs, reward, terminated, False, self._info()
 
     # -- pieces ------------------------------------------------------------------------------
+
+    def _set_map(self, Phi: np.ndarray) -> None:
+        """Hold the one-step map feature-major and padded to two plants, as ``advance`` wants."""
+        self._Phi = np.zeros((5, 6, 2))
+        self._Phi[:, :, 0] = Phi
+        self._zu = np.zeros((6, 2))
 
     def _update_command(self, t: float) -> None:
         times = self.draw.command_times

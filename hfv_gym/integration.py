@@ -51,27 +51,50 @@ def expm_batched(M: np.ndarray) -> np.ndarray:
     """Matrix exponential of a stack ``(..., n, n)``: degree-12 Taylor with scaling and squaring.
 
     ``scipy.linalg.expm`` costs about 10 us per small matrix even on a stack; resetting thousands of
-    environments needs thousands of 6x6 exponentials at once. The 1-norm is scaled to at most 1/4,
-    where the truncation error is below ``0.25**13 / 13! ~ 2e-18`` (relative), and the polynomial
-    is evaluated by Paterson-Stockmeyer in powers of ``X**4`` (six batched products). Tested
-    against ``scipy.linalg.expm`` in ``tests/test_integration.py``.
+    environments needs thousands of 6x6 exponentials at once. Each matrix is scaled to a 1-norm of
+    at most 1/4, where the truncation error is below ``0.25**13 / 13! ~ 2e-18`` (relative), and the
+    polynomial is evaluated by Paterson-Stockmeyer in powers of ``X**4`` (six batched products).
+    The scaling is chosen per matrix, so a matrix's exponential does not depend on the rest of the
+    stack (the single and the vector environment agree to the last bit). Tested against
+    ``scipy.linalg.expm`` in ``tests/test_integration.py``.
     """
     M = np.asarray(M, dtype=float)
-    norm = float(np.abs(M).sum(axis=-2).max()) if M.size else 0.0
-    s = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
-    X = M / 2.0**s
-    eye = np.eye(M.shape[-1])
+    shape = M.shape
+    M = M.reshape((-1,) + shape[-2:])
+    norm = np.abs(M).sum(axis=-2).max(axis=-1)
+    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.25))).astype(int)
+    E = _taylor12(M / np.ldexp(1.0, s)[:, None, None])
+    for k in range(1, int(s.max(initial=0)) + 1):
+        more = s >= k
+        E[more] = E[more] @ E[more]
+    return E.reshape(shape)
+
+
+_TAYLOR = [1.0 / math.factorial(k) for k in range(13)]
+
+
+def _taylor12(X: np.ndarray) -> np.ndarray:
+    c, eye = _TAYLOR, np.eye(X.shape[-1])
     X2 = X @ X
     X3 = X2 @ X
     X4 = X2 @ X2
-    c = [1.0 / math.factorial(k) for k in range(13)]
+
     def block(j):  # sum_{i<4} c[4j+i] X^i
         return c[4 * j] * eye + c[4 * j + 1] * X + c[4 * j + 2] * X2 + c[4 * j + 3] * X3
-    E = block(1) + X4 @ (block(2) + c[12] * X4)
-    E = block(0) + X4 @ E
-    for _ in range(s):
-        E = E @ E
-    return E
+
+    return block(0) + X4 @ (block(1) + X4 @ (block(2) + c[12] * X4))
+
+
+def advance(Phi: np.ndarray, zu: np.ndarray) -> np.ndarray:
+    """One exact step of many plants: ``z_next[:, n] = Phi[:, :, n] @ zu[:, n]``.
+
+    ``Phi`` is ``(5, 6, n)`` and ``zu = [z; u]`` is ``(6, n)`` (feature-major). The sum runs over
+    the six columns in order for every ``n``; numpy's einsum does so for ``n >= 2`` but takes a
+    BLAS path at ``n = 1``, so one plant is padded to two and every batch size gives the same bits.
+    """
+    if zu.shape[-1] == 1:
+        return advance(np.concatenate([Phi, Phi], axis=-1), np.concatenate([zu, zu], axis=-1))[:, :1]
+    return np.einsum("ijn,jn->in", Phi, zu)
 
 
 def zoh_transition(A, B, amplitude, omega, dt: float) -> np.ndarray:
@@ -127,7 +150,11 @@ MAGNUS_SUBSTEP = 0.25  # substep length in units of 1 / rate
 
 
 def _apply(E: np.ndarray, zu: np.ndarray) -> np.ndarray:
-    return (E @ zu[:, :, None])[:, :, 0]
+    """``E @ zu`` per plant, summed in a fixed order (the same bits for any batch size)."""
+    out = E[:, :, 0] * zu[:, None, 0]
+    for j in range(1, zu.shape[1]):
+        out = out + E[:, :, j] * zu[:, None, j]
+    return out
 
 
 def _M(params, inertia, d_mu, amplitude, omega, dS):

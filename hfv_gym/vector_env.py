@@ -28,7 +28,7 @@ from hfv_gym.core import (
     validate_draws,
 )
 from hfv_gym.env import validate_action
-from hfv_gym.integration import MORPH_SETTLED, morph_step
+from hfv_gym.integration import MORPH_SETTLED, advance, morph_step
 from hfv_gym.observation import N_OBS, OBS_BOUND, RAD_TO_DEG
 from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
 from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
@@ -71,7 +71,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             sensor_noise=sensor_noise, alpha_limit_deg=alpha_limit_deg,
             theta_limit_deg=theta_limit_deg, morph_rate=morph_rate,
         )  # fmt: skip
-        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
         if self.autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}")
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
@@ -209,17 +209,17 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     def step(self, actions):
         N, cfg = self.num_envs, self.config
-        a = np.asarray(actions, dtype=np.float64).reshape(-1)
-        if a.shape != (N,) or not math.isfinite(a.sum()):
+        a = np.asarray(actions).reshape(-1)
+        if a.shape != (N,) or a.dtype.kind != "f" or not math.isfinite(a.sum()):
             a = validate_action(actions, N)[:, 0]  # raises with the details
-        u = np.minimum(np.maximum(a, -1.0), 1.0) * cfg.elevator_limit
+        u = np.minimum(np.maximum(a.astype(np.float64), -1.0), 1.0) * cfg.elevator_limit
         if cfg.elevator_rate_limit is not None:
             du = cfg.elevator_rate_limit * cfg.dt
             u = np.clip(u, self._u - du, self._u + du)
         zu = self._zu
         zu[:5] = self._z
         zu[5] = u
-        z = np.einsum("ijn,jn->in", self._Phi, zu)  # exact zero-order-hold step
+        z = advance(self._Phi, zu)  # exact zero-order-hold step
         t_last = self._k.max() * cfg.dt
         if t_last + cfg.dt > self._next_event:
             t0 = self._k * cfg.dt
@@ -366,3 +366,13 @@ def _replace_rows(draws: DrawBatch, idx, new: DrawBatch) -> DrawBatch:
         column[idx] = getattr(new, f.name)
         fields[f.name] = column
     return DrawBatch(**fields)
+
+
+def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
+    """Accept the enum, its value ("SameStep") or its name in any case ("same_step")."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    for member in AutoresetMode:
+        if mode in (member.value, member.name) or str(mode).upper() == member.name:
+            return member
+    raise ValueError(f"unknown autoreset_mode {mode!r}; valid: {[m.value for m in AutoresetMode]}")
