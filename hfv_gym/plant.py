@@ -79,6 +79,7 @@ def linear_model(
     Returns:
         ``A`` of shape ``(..., 3, 3)`` in 1/s (and 1/s^2 in row q), ``B`` of shape ``(..., 3, 1)``.
 
+    >>> from hfv_gym import make_params
     >>> A, B = linear_model(make_params())
     >>> A.shape, B.shape
     ((3, 3), (3, 1))
