@@ -35,6 +35,75 @@ from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
 from hfv_gym.streams import noise_keys, normals, uniforms
 
 
+class EpisodeTable:
+    """The constants of ``n`` episodes as the rows of one ``(F, n)`` array, one column each.
+
+    Rows: the one-step map ``Phi`` (30, row-major 5x6), ``z0`` (5), the window in which the morph
+    still needs substeps (start and settle times; both set to inf once it has settled), ``dS``
+    at t = 0, disturbance amplitude (3), inertia, ``d_mu``, disturbance frequency and phase, morph
+    amplitude, sensor noise (3), the morph time of the draw, command times (M) and values (3M,
+    row-major Mx3).
+    Copying a column starts an episode: one operation, whatever the number of fields.
+    """
+
+    PHI, Z0 = slice(0, 30), slice(30, 35)
+    MORPH_START, MORPH_END, DS0 = 35, 36, 37
+    AMP = slice(38, 41)
+    INERTIA, D_MU, FREQ, PHASE, MORPH_AMP = 41, 42, 43, 44, 45
+    NOISE = slice(46, 49)
+    MORPH_TIME = 49
+
+    def __init__(self, max_commands: int):
+        self.M = max_commands
+        self.CMD_T = slice(50, 50 + self.M)
+        self.CMD_V = slice(50 + self.M, 50 + 4 * self.M)
+        self.n_rows = 50 + 4 * self.M
+
+    def empty(self, n: int) -> np.ndarray:
+        E = np.zeros((self.n_rows, n))
+        E[[self.MORPH_START, self.MORPH_END, self.MORPH_TIME]] = np.inf
+        E[self.CMD_T] = np.inf
+        return E
+
+    def build(self, config, draws: DrawBatch) -> np.ndarray:
+        """Columns for ``draws``: the exact one-step maps at dS = 0 (post-morph maps come later)."""
+        n = len(draws)
+        E = np.empty((self.n_rows, n))
+        E[self.PHI] = episode_map(config, draws, 0.0).reshape(n, 30).T
+        E[self.Z0] = initial_plant_states(draws).T
+        E[self.MORPH_START] = draws.morph_time
+        E[self.MORPH_END] = draws.morph_time + MORPH_SETTLED / config.morph_rate
+        E[self.DS0] = np.where(draws.morph_time <= 0.0, draws.morph_amplitude, 0.0)
+        E[self.AMP] = draws.disturbance_amplitude.T
+        E[self.INERTIA] = draws.inertia
+        E[self.D_MU] = draws.d_mu
+        E[self.FREQ] = draws.disturbance_frequency
+        E[self.PHASE] = draws.disturbance_phase
+        E[self.MORPH_AMP] = draws.morph_amplitude
+        E[self.NOISE] = draws.sensor_noise.T
+        E[self.MORPH_TIME] = draws.morph_time
+        E[self.CMD_T] = draws.command_times.T
+        E[self.CMD_V] = draws.command_values.reshape(n, 3 * self.M).T
+        return E
+
+    def draws(self, E: np.ndarray) -> DrawBatch:
+        """The draws behind columns ``E`` (morph time restored from the settle time)."""
+        n = E.shape[1]
+        return DrawBatch(
+            inertia=E[self.INERTIA].copy(),
+            d_mu=E[self.D_MU].copy(),
+            disturbance_amplitude=E[self.AMP].T.copy(),
+            disturbance_frequency=E[self.FREQ].copy(),
+            disturbance_phase=E[self.PHASE].copy(),
+            morph_time=E[self.MORPH_TIME].copy(),
+            morph_amplitude=E[self.MORPH_AMP].copy(),
+            command_times=E[self.CMD_T].T.copy(),
+            command_values=E[self.CMD_V].T.reshape(n, self.M, 3).copy(),
+            sensor_noise=E[self.NOISE].T.copy(),
+            x0=E[self.Z0][:3].T.copy(),
+        )
+
+
 class HFVVectorEnv(gym.vector.VectorEnv):
     """``num_envs`` copies of :class:`hfv_gym.env.HFVEnv`, stepped together.
 
@@ -94,7 +163,13 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._keys = np.zeros(N, dtype=np.int64)  # stream key of each sub-environment
         self._episodes = np.zeros(N, dtype=np.int64)  # episode counter since its last seeding
         self._seeded = False
-        self._draws: DrawBatch | None = None
+        # Per-episode constants, one column per sub-environment (EpisodeTable): the running
+        # episodes' and, prefetched, each sub-environment's next one, so an autoreset is a copy.
+        self._table = EpisodeTable(scenario.max_commands)
+        self._E = self._table.empty(N)
+        self._next_E = self._table.empty(N)
+        self._next_ready = np.zeros(N, dtype=bool)
+        self._Phi = self._E[self._table.PHI].reshape(5, 6, N)  # a view: columns follow resets
         # Feature-major arrays; arrays handed out in info are replaced, never written in place.
         self._z = np.zeros((5, N))
         self._k = np.zeros(N, dtype=np.int64)
@@ -102,11 +177,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._a_prev = np.zeros(N)
         self._dS = np.zeros(N)
         self._x_c = np.zeros((3, N))
-        self._cmd_index = np.full(N, -1)
         self._next_cmd_time = np.full(N, np.inf)
-        self._morph_start = np.full(N, np.inf)
-        self._morph_end = np.full(N, np.inf)
-        self._amplitude = np.zeros((3, N))
         self._noisy = scenario.sensor_noise.high > 0
         self._noise_keys = np.zeros(N, dtype=np.uint64)
         self._noise_std = np.zeros((3, N))
@@ -117,8 +188,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._obs = np.zeros((N_OBS, N), dtype=np.float32)
         self._obs[14:17] = np.array(tracked, dtype=np.float32)[:, None]
         self._zu = np.zeros((6, N))
-        self._Phi = np.zeros((5, 6, N))
         self._next_event = 0.0  # earliest pending command or morph time over all envs
+        self._refill_batch = max(1, N // 4)  # prefetch next episodes this many at a time
 
     def design_model(self) -> DesignModel:
         """The nominal design model for classical controllers (no hidden draw)."""
@@ -127,7 +198,15 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     @property
     def draws(self) -> DrawBatch:
         """The current episodes' draws (hidden truth: for evaluation and logging only)."""
-        return self._draws
+        return self._table.draws(self._E)
+
+    @property
+    def _morph_start(self) -> np.ndarray:
+        return self._E[self._table.MORPH_START]
+
+    @property
+    def _morph_end(self) -> np.ndarray:
+        return self._E[self._table.MORPH_END]
 
     # -- reset -------------------------------------------------------------------------------
 
@@ -159,50 +238,55 @@ class HFVVectorEnv(gym.vector.VectorEnv):
                 forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands)
             if len(forced) != N:
                 raise ValueError(f"options['draws'] must have num_envs = {N} entries, got {len(forced)}")
-        self._draws = None
-        self._reset_envs(np.arange(N), forced)
+        everyone = np.arange(N)
+        self._next_ready[:] = False
+        if forced is not None:
+            validate_draws(self.config, forced)
+            self._next_E[:, everyone] = self._table.build(self.config, forced)
+            self._next_ready[:] = True
+        self._reset_envs(everyone)
         self._autoreset = np.zeros(N, dtype=bool)
         return self._observe(), self._info()
 
-    def _reset_envs(self, idx: np.ndarray, forced: DrawBatch | None = None) -> None:
-        scenario, cfg = self.config.scenario, self.config
-        if forced is not None:
-            draws = forced
-        else:
-            U = uniforms(self._keys[idx], self._episodes[idx], scenario.n_uniforms)
-            draws = scenario.sample_batch(U)
-        validate_draws(cfg, draws)
-        if self._draws is None:
-            self._draws = draws
-        else:
-            self._draws = _replace_rows(self._draws, idx, draws)
-        Phi = episode_map(cfg, draws, 0.0)  # (n, 5, 6); the post-morph map is made on the way
-        self._Phi[:, :, idx] = Phi.transpose(1, 2, 0)
+    def _prefetch(self, idx: np.ndarray, ahead: int) -> None:
+        """Build the episode ``episodes + ahead`` of sub-environments ``idx`` into ``_next_E``."""
+        scenario = self.config.scenario
+        U = uniforms(self._keys[idx], self._episodes[idx] + ahead, scenario.n_uniforms)
+        draws = scenario.sample_batch(U)
+        validate_draws(self.config, draws)
+        self._next_E[:, idx] = self._table.build(self.config, draws)
+        self._next_ready[idx] = True
+
+    def _reset_envs(self, idx: np.ndarray) -> None:
+        """Start the next episode of sub-environments ``idx`` (its draw: ``_episodes[idx]``)."""
+        cfg, T = self.config, self._table
+        missing = idx[~self._next_ready[idx]]
+        if len(missing):
+            self._prefetch(missing, ahead=0)
+        E = self._E
+        E[:, idx] = self._next_E[:, idx]
+        self._next_ready[idx] = False
         z = self._z.copy()
-        z[:, idx] = initial_plant_states(draws).T
+        z[:, idx] = E[T.Z0][:, idx]
         self._z = z
-        self._morph_start[idx] = draws.morph_time
-        self._morph_end[idx] = draws.morph_time + MORPH_SETTLED / cfg.morph_rate
         dS = self._dS.copy()
-        dS[idx] = np.where(draws.morph_time <= 0.0, draws.morph_amplitude, 0.0)
+        dS[idx] = E[T.DS0, idx]
         self._dS = dS
-        self._amplitude[:, idx] = draws.disturbance_amplitude.T
-        self._cmd_index[idx] = -1
         x_c = self._x_c.copy()
         x_c[:, idx] = 0.0
         self._x_c = x_c
-        self._next_cmd_time[idx] = draws.command_times[:, 0]
+        self._next_cmd_time[idx] = E[T.CMD_T.start, idx]
         self._k[idx] = 0
         u = self._u.copy()
         u[idx] = 0.0
         self._u = u
         self._a_prev[idx] = 0.0
         self._obs[3:6, idx] = 0.0
-        self._obs[12, idx] = self._dS[idx] / cfg.params.dS_max
-        self._next_event = min(self._next_cmd_time.min(), self._morph_start.min())
+        self._obs[12, idx] = dS[idx] / cfg.params.dS_max
+        self._next_event = min(self._next_cmd_time.min(), E[T.MORPH_START].min())
         if self._noisy:
             self._noise_keys[idx] = noise_keys(self._keys[idx], self._episodes[idx])
-            self._noise_std[:, idx] = draws.sensor_noise.T
+            self._noise_std[:, idx] = E[T.NOISE][:, idx]
         self._x_meas_prev[:, idx] = self._measure()[:, idx]  # zero rate estimate at reset
 
     # -- step --------------------------------------------------------------------------------
@@ -234,6 +318,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         if any_reset:
             self._episodes[just_reset] += 1
             self._reset_envs(np.flatnonzero(just_reset))
+        if (~self._next_ready).sum() >= self._refill_batch:
+            self._prefetch(np.flatnonzero(~self._next_ready), ahead=1)
         obs = self._observe()
         a_applied = u * (1.0 / cfg.elevator_limit)
         err = np.abs(self._e)
@@ -267,8 +353,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     def _morph(self, idx: np.ndarray, t0: np.ndarray, z: np.ndarray, u: np.ndarray) -> None:
         """Integrate the episodes ``idx`` whose step overlaps the morph (rare; batched)."""
-        cfg = self.config
-        draws = _rows(self._draws, idx)
+        cfg, T = self.config, self._table
+        draws = T.draws(self._E[:, idx])
         z[:, idx] = morph_step(cfg.params, draws, cfg.morph_rate, t0[idx], cfg.dt,
                                self._z[:, idx].T, u[idx]).T  # fmt: skip
         t1 = t0[idx] + cfg.dt
@@ -280,29 +366,29 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         )  # eq 80
         self._dS = dS
         self._obs[12, idx] = dS[idx] / cfg.params.dS_max
-        settled = t1 >= self._morph_end[idx]
+        settled = t1 >= draws.morph_time + MORPH_SETTLED / cfg.morph_rate
         if settled.any():
             done = idx[settled]
-            Phi = episode_map(cfg, _rows(draws, np.flatnonzero(settled)), draws.morph_amplitude[settled])
-            self._Phi[:, :, done] = Phi.transpose(1, 2, 0)
-            self._morph_start[done] = np.inf
-            self._morph_end[done] = np.inf
-            self._next_event = min(self._next_cmd_time.min(), self._morph_start.min())
+            after = T.draws(self._E[:, done])
+            Phi = episode_map(cfg, after, after.morph_amplitude)
+            self._E[T.PHI][:, done] = Phi.reshape(len(done), 30).T
+            self._E[T.MORPH_START, done] = np.inf
+            self._E[T.MORPH_END, done] = np.inf
+            self._next_event = min(self._next_cmd_time.min(), self._E[T.MORPH_START].min())
 
     def _update_commands(self, due: np.ndarray, t: np.ndarray) -> None:
+        T = self._table
         idx = np.flatnonzero(due)
-        times = self._draws.command_times[idx]
+        times = self._E[T.CMD_T][:, idx].T  # (n, M)
         j = (times <= t[idx, None] + 1e-9).sum(axis=1) - 1
+        values = self._E[T.CMD_V][:, idx].T.reshape(len(idx), -1, 3)
         x_c = self._x_c.copy()
-        x_c[:, idx] = self._draws.command_values[idx, j].T
+        x_c[:, idx] = values[np.arange(len(idx)), j].T
         self._x_c = x_c
-        self._cmd_index[idx] = j
-        nxt = j + 1
-        self._next_cmd_time[idx] = np.where(
-            nxt < times.shape[1], times[np.arange(len(idx)), np.minimum(nxt, times.shape[1] - 1)], np.inf
-        )
+        nxt = np.minimum(j + 1, times.shape[1] - 1)
+        self._next_cmd_time[idx] = np.where(j + 1 < times.shape[1], times[np.arange(len(idx)), nxt], np.inf)
         self._obs[3:6, idx] = x_c[:, idx] * RAD_TO_DEG
-        self._next_event = min(self._next_cmd_time.min(), self._morph_start.min())
+        self._next_event = min(self._next_cmd_time.min(), self._E[T.MORPH_START].min())
 
     def _measure(self) -> np.ndarray:
         x = self._z[:3]
@@ -348,24 +434,11 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             "state": self._z[:3].T,
             "elevator": self._u,
             "dS": self._dS,
-            "disturbance": (self._amplitude * self._z[3]).T,
+            "disturbance": (self._E[self._table.AMP] * self._z[3]).T,
             "reference": self._x_c.T,
-            "inertia": self._draws.inertia,
-            "d_mu": self._draws.d_mu,
+            "inertia": self._E[self._table.INERTIA].copy(),
+            "d_mu": self._E[self._table.D_MU].copy(),
         }
-
-
-def _rows(draws: DrawBatch, idx) -> DrawBatch:
-    return DrawBatch(**{f.name: getattr(draws, f.name)[idx] for f in dataclasses.fields(DrawBatch)})
-
-
-def _replace_rows(draws: DrawBatch, idx, new: DrawBatch) -> DrawBatch:
-    fields = {}
-    for f in dataclasses.fields(DrawBatch):
-        column = getattr(draws, f.name).copy()
-        column[idx] = getattr(new, f.name)
-        fields[f.name] = column
-    return DrawBatch(**fields)
 
 
 def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:

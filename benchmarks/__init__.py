@@ -1,0 +1,1 @@
+"""Benchmarks: one evaluator, pure metrics, statistics, the suite, reports and the perf figures."""

@@ -1,0 +1,162 @@
+"""Speed figures against named anchors, measured in one run: ``hfv-bench perf``.
+
+Two protocols for the vector environment: random actions (the usual throughput measure; both
+environments crash and autoreset every few dozen steps, so the cost of starting an episode, an
+exact matrix exponential per episode here, weighs heavily) and a stabilising feedback that keeps
+episodes long (the policy is not timed), which measures the stepping itself.
+
+Every figure is a record ``{"figure", "unit", "ours", "anchor_name", "anchor", "ratio", "goal"}``
+with ``ratio = ours / anchor``. Our environment and its anchor are timed alternately in the same
+process with the same protocol (actions drawn in advance from the action space, so the policy
+costs nothing), and the best of ``repeats`` rounds is kept for each, which filters out the
+other core's noise without favouring either side.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+
+import hfv_gym
+
+Record = dict
+
+
+def record(figure: str, unit: str, ours: float, anchor_name: str, anchor: float, goal: str) -> Record:
+    return {
+        "figure": figure,
+        "unit": unit,
+        "ours": float(ours),
+        "anchor_name": anchor_name,
+        "anchor": float(anchor),
+        "ratio": float(ours) / float(anchor) if anchor else float("nan"),
+        "goal": goal,
+    }
+
+
+def _single_step_us(make: Callable[[], gym.Env], n_steps: int) -> float:
+    """Mean wall time of ``env.step`` (wrappers included), resets excluded, in microseconds."""
+    env = make()
+    actions = np.random.default_rng(0).uniform(-1, 1, (n_steps,) + env.action_space.shape)
+    actions = actions.astype(env.action_space.dtype)
+    env.reset(seed=0)
+    spent = 0.0
+    clock = time.perf_counter
+    for a in actions:
+        tic = clock()
+        _, _, terminated, truncated, _ = env.step(a)
+        spent += clock() - tic
+        if terminated or truncated:
+            env.reset()
+    return spent / n_steps * 1e6
+
+
+def _vector_steps_per_second(make: Callable[[], gym.vector.VectorEnv], n_steps: int) -> float:
+    """Environment steps per second of ``venv.step`` with random actions, autoresets included."""
+    venv = make()
+    space = venv.action_space
+    rng = np.random.default_rng(0)
+    if isinstance(space, gym.spaces.Box):
+        actions = rng.uniform(-1, 1, (n_steps,) + space.shape).astype(space.dtype)
+    else:
+        actions = rng.integers(0, 2, (n_steps,) + space.shape)
+    venv.reset(seed=0)
+    tic = time.perf_counter()
+    for a in actions:
+        venv.step(a)
+    return n_steps * venv.num_envs / (time.perf_counter() - tic)
+
+
+def _vector_flying_steps_per_second(make, policy, n_steps: int) -> float:
+    """Steps per second of ``venv.step`` alone while ``policy`` (untimed) keeps episodes long."""
+    venv = make()
+    obs, _ = venv.reset(seed=0)
+    spent = 0.0
+    clock = time.perf_counter
+    for _ in range(n_steps):
+        a = policy(obs)
+        tic = clock()
+        obs, *_ = venv.step(a)
+        spent += clock() - tic
+    return n_steps * venv.num_envs / spent
+
+
+def _cartpole_balance(obs: np.ndarray) -> np.ndarray:
+    """Push toward the side the pole falls to: balances CartPole for hundreds of steps."""
+    return (obs[:, 2] + 0.5 * obs[:, 3] > 0).astype(np.int64)
+
+
+def _hfv_pole_placement():
+    """State feedback placing the nominal closed-loop poles at -4, -5, -6 (keeps the plant up)."""
+    from scipy.signal import place_poles
+
+    A, B = hfv_gym.linear_model(hfv_gym.make_params())
+    K = place_poles(A, B, [-4.0, -5.0, -6.0]).gain_matrix[0]
+    limit = np.deg2rad(10.0)
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        e = np.deg2rad(np.stack([obs[:, 0], obs[:, 1], obs[:, 2] - obs[:, 5]], axis=1))
+        return np.clip(-(e @ K) / limit, -1, 1)[:, None].astype(np.float32)
+
+    return policy
+
+
+def env_figures(scenario: str = "paper-hybrid", repeats: int = 3, quick: bool = False) -> list[Record]:
+    """The environment's figures (issue 2): single step against Pendulum-v1, vector against CartPole-v1."""
+    warnings.filterwarnings("ignore", module="gymnasium")
+    n_single = 5_000 if quick else 20_000
+    ours_single = min(
+        _single_step_us(lambda: gym.make(hfv_gym.ENV_ID, scenario=scenario), n_single)
+        for _ in range(repeats)
+    )
+    anchor_single = min(_single_step_us(lambda: gym.make("Pendulum-v1"), n_single) for _ in range(repeats))
+    records = [
+        record(f"env.step via gymnasium.make ({scenario})", "us/step", ours_single,
+               "Pendulum-v1 via gymnasium.make", anchor_single, "<= 1.0"),
+    ]  # fmt: skip
+    for n in (1, 64, 1024, 8192):
+        steps = max(50, (50_000 if quick else 400_000) // n)
+        ours, anchor = 0.0, 0.0
+        for _ in range(repeats):
+            ours = max(ours, _vector_steps_per_second(
+                lambda: gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=scenario,
+                                     vectorization_mode="vector_entry_point"), steps))  # fmt: skip
+            anchor = max(anchor, _vector_steps_per_second(
+                lambda: gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"),
+                steps))  # fmt: skip
+        records.append(
+            record(f"vector env, random actions, N = {n} ({scenario})", "steps/s", ours,
+                   f"CartPole-v1 native vector env, random actions, N = {n}", anchor,
+                   ">= 1.0" if n >= 1024 else "report"),
+        )  # fmt: skip
+    hfv_policy = _hfv_pole_placement()
+    for n in (1024, 8192):
+        steps = max(50, (50_000 if quick else 400_000) // n)
+        ours, anchor = 0.0, 0.0
+        for _ in range(repeats):
+            ours = max(ours, _vector_flying_steps_per_second(
+                lambda: gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=scenario,
+                                     vectorization_mode="vector_entry_point"), hfv_policy, steps))  # fmt: skip
+            anchor = max(anchor, _vector_flying_steps_per_second(
+                lambda: gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"),
+                _cartpole_balance, steps))  # fmt: skip
+        records.append(
+            record(f"vector env, stabilising feedback, N = {n} ({scenario})", "steps/s", ours,
+                   f"CartPole-v1 native vector env, balancing heuristic, N = {n}", anchor,
+                   "report"),
+        )  # fmt: skip
+    return records
+
+
+def format_table(records: list[Record]) -> str:
+    lines = [f"{'figure':58s} {'ours':>12s} {'anchor':>12s} {'ratio':>7s}  goal   anchor name"]
+    for r in records:
+        lines.append(
+            f"{r['figure'][:58]:58s} {r['ours']:12.4g} {r['anchor']:12.4g} {r['ratio']:7.3f}  "
+            f"{r['goal']:6s} {r['anchor_name']} [{r['unit']}]"
+        )
+    return "\n".join(lines)
