@@ -17,7 +17,7 @@ from hfv_gym.core import (
     make_config,
     validate_draws,
 )
-from hfv_gym.integration import MORPH_SETTLED, advance, morph_step
+from hfv_gym.integration import MORPH_SETTLED, advance_one, morph_step
 from hfv_gym.observation import N_OBS, OBS_BOUND, RAD_TO_DEG
 from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
 from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
@@ -176,7 +176,7 @@ class HFVEnv(gym.Env):
         self._morph_start = float(draws.morph_time[0])
         self._morph_end = self._morph_start + MORPH_SETTLED / cfg.morph_rate
         self._morph_pending = math.isfinite(self._morph_start)
-        self._z = initial_plant_states(draws)[0]
+        self._z = initial_plant_states(draws)[0].tolist()
         self._k = 0
         self._u = 0.0
         self._a_prev = 0.0
@@ -203,15 +203,13 @@ class HFVEnv(gym.Env):
         t0 = self._k * cfg.dt
         if self._morph_pending and t0 + cfg.dt > self._morph_start and t0 < self._morph_end:
             draws = self._draws
-            self._z = morph_step(cfg.params, draws, cfg.morph_rate, t0, cfg.dt, self._z[None], [u])[0]
+            z = np.array(self._z)[None]
+            self._z = morph_step(cfg.params, draws, cfg.morph_rate, t0, cfg.dt, z, [u])[0].tolist()
             if t0 + cfg.dt >= self._morph_end:
                 self._set_map(episode_map(cfg, draws, draws.morph_amplitude)[0])
                 self._morph_pending = False
         else:
-            zu = self._zu
-            zu[:5, 0] = self._z
-            zu[5, 0] = u
-            self._z = advance(self._Phi, zu)[:, 0]
+            self._z = advance_one(self._Phi_rows, self._z, u)
         self._k += 1
         self._u = u
         obs, abs_error = self._observe()
@@ -233,10 +231,8 @@ class HFVEnv(gym.Env):
     # -- pieces ------------------------------------------------------------------------------
 
     def _set_map(self, Phi: np.ndarray) -> None:
-        """Hold the one-step map feature-major and padded to two plants, as ``advance`` wants."""
-        self._Phi = np.zeros((5, 6, 2))
-        self._Phi[:, :, 0] = Phi
-        self._zu = np.zeros((6, 2))
+        """Hold the one-step map as rows of floats for :func:`~hfv_gym.integration.advance_one`."""
+        self._Phi_rows = Phi.tolist()
 
     def _update_command(self, t: float) -> None:
         times = self.draw.command_times
@@ -248,7 +244,7 @@ class HFVEnv(gym.Env):
             self._x_c = tuple(self.draw.command_values[j])
 
     def _measure(self) -> list[float]:
-        x = self._z[:3].tolist()
+        x = self._z[:3]
         self._x_true = x
         if self._noise_key is None:
             return x
@@ -295,7 +291,7 @@ class HFVEnv(gym.Env):
             "state": np.array(self._x_true),
             "elevator": self._u,
             "dS": self._dS_now,
-            "disturbance": self._amplitude * self._z[3],
+            "disturbance": self._amplitude * self._z[3],  # d(t) = a sin(omega t + phase)
             "reference": np.array(self._x_c),
             "inertia": self.draw.inertia,
             "d_mu": self.draw.d_mu,

@@ -97,6 +97,16 @@ def advance(Phi: np.ndarray, zu: np.ndarray) -> np.ndarray:
     return np.einsum("ijn,jn->in", Phi, zu)
 
 
+def advance_one(rows: list[list[float]], z: list[float], u: float) -> list[float]:
+    """:func:`advance` for one plant on Python floats (the single environment's hot path).
+
+    Same products, summed in the same order, in the same IEEE double arithmetic: bit-identical
+    to ``advance`` (``tests/test_integration.py``), at a third of its cost for one plant.
+    """
+    z0, z1, z2, z3, z4 = z
+    return [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 + r[4] * z4 + r[5] * u for r in rows]
+
+
 def zoh_transition(A, B, amplitude, omega, dt: float) -> np.ndarray:
     """Exact one-step map ``Phi`` (``(..., 5, 6)``) for constant ``A``, ``B`` over ``dt`` seconds."""
     return expm_batched(augmented_matrix(A, B, amplitude, omega) * dt)[..., :N_Z, :]

@@ -8,7 +8,7 @@ from scipy.signal import place_poles
 
 from hfv_gym import SCENARIOS, linear_model, make_params
 from hfv_gym.env import HFVEnv
-from hfv_gym.integration import expm_batched
+from hfv_gym.integration import advance, advance_one, expm_batched
 from hfv_gym.scenarios import morph_area
 
 
@@ -58,3 +58,21 @@ def test_twenty_second_episode_matches_solve_ivp():
         worst = max(worst, float(np.abs(x_env - x_ref).max()))
     print("worst deviation from solve_ivp:", worst)
     assert worst < 1e-7, worst
+
+
+def test_advance_is_bit_identical_for_any_batch_size_and_on_floats():
+    """The single and the vector environment must agree to the last bit (unstable plant)."""
+    rng = np.random.default_rng(0)
+    Phi, zu = rng.standard_normal((5, 6, 300)), rng.standard_normal((6, 300))
+    full = advance(Phi, zu)
+    for n in range(0, 300, 37):
+        np.testing.assert_array_equal(advance(Phi[:, :, n : n + 1], zu[:, n : n + 1])[:, 0], full[:, n])
+        floats = advance_one(Phi[:, :, n].tolist(), zu[:5, n].tolist(), float(zu[5, n]))
+        np.testing.assert_array_equal(np.array(floats), full[:, n])
+
+
+def test_expm_batched_does_not_depend_on_the_rest_of_the_stack():
+    M = np.random.default_rng(2).standard_normal((40, 6, 6)) * np.logspace(-3, 1, 40)[:, None, None]
+    whole = expm_batched(M)
+    for i in range(40):
+        np.testing.assert_array_equal(expm_batched(M[i : i + 1])[0], whole[i])
