@@ -26,7 +26,9 @@ import hfv_gym
 Record = dict
 
 
-def record(figure: str, unit: str, ours: float, anchor_name: str, anchor: float, goal: str) -> Record:
+def record(
+    figure: str, unit: str, ours: float, anchor_name: str, anchor: float, goal: str
+) -> Record:
     return {
         "figure": figure,
         "unit": unit,
@@ -105,45 +107,54 @@ def _hfv_pole_placement():
     return policy
 
 
-def env_figures(scenario: str = "paper-hybrid", repeats: int = 3, quick: bool = False) -> list[Record]:
-    """The environment's figures (issue 2): single step against Pendulum-v1, vector against CartPole-v1."""
+def _best_pair(n: int, scenario: str, repeats: int, quick: bool, measure) -> tuple[float, float]:
+    """Best of ``repeats`` alternating rounds for our vector env and CartPole's, ``N = n``."""
+    steps = max(50, (50_000 if quick else 400_000) // n)
+    flying = measure is _vector_flying_steps_per_second
+    ours_args = (_hfv_pole_placement(),) if flying else ()
+    anchor_args = (_cartpole_balance,) if flying else ()
+
+    def make_ours():
+        return gym.make_vec(
+            hfv_gym.ENV_ID, num_envs=n, scenario=scenario, vectorization_mode="vector_entry_point"
+        )
+
+    def make_anchor():
+        return gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
+
+    ours = anchor = 0.0
+    for _ in range(repeats):
+        ours = max(ours, measure(make_ours, *ours_args, steps))
+        anchor = max(anchor, measure(make_anchor, *anchor_args, steps))
+    return ours, anchor
+
+
+def env_figures(
+    scenario: str = "paper-hybrid", repeats: int = 3, quick: bool = False
+) -> list[Record]:
+    """The environment's figures: single step against Pendulum-v1, vector against CartPole-v1."""
     warnings.filterwarnings("ignore", module="gymnasium")
     n_single = 5_000 if quick else 20_000
     ours_single = min(
         _single_step_us(lambda: gym.make(hfv_gym.ENV_ID, scenario=scenario), n_single)
         for _ in range(repeats)
     )
-    anchor_single = min(_single_step_us(lambda: gym.make("Pendulum-v1"), n_single) for _ in range(repeats))
+    anchor_single = min(
+        _single_step_us(lambda: gym.make("Pendulum-v1"), n_single) for _ in range(repeats)
+    )
     records = [
         record(f"env.step via gymnasium.make ({scenario})", "us/step", ours_single,
                "Pendulum-v1 via gymnasium.make", anchor_single, "<= 1.0"),
     ]  # fmt: skip
     for n in (1, 64, 1024, 8192):
-        steps = max(50, (50_000 if quick else 400_000) // n)
-        ours, anchor = 0.0, 0.0
-        for _ in range(repeats):
-            ours = max(ours, _vector_steps_per_second(
-                lambda: gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=scenario,
-                                     vectorization_mode="vector_entry_point"), steps))  # fmt: skip
-            anchor = max(anchor, _vector_steps_per_second(
-                lambda: gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"),
-                steps))  # fmt: skip
+        ours, anchor = _best_pair(n, scenario, repeats, quick, _vector_steps_per_second)
         records.append(
             record(f"vector env, random actions, N = {n} ({scenario})", "steps/s", ours,
                    f"CartPole-v1 native vector env, random actions, N = {n}", anchor,
                    ">= 1.0" if n >= 1024 else "report"),
         )  # fmt: skip
-    hfv_policy = _hfv_pole_placement()
     for n in (1024, 8192):
-        steps = max(50, (50_000 if quick else 400_000) // n)
-        ours, anchor = 0.0, 0.0
-        for _ in range(repeats):
-            ours = max(ours, _vector_flying_steps_per_second(
-                lambda: gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=scenario,
-                                     vectorization_mode="vector_entry_point"), hfv_policy, steps))  # fmt: skip
-            anchor = max(anchor, _vector_flying_steps_per_second(
-                lambda: gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"),
-                _cartpole_balance, steps))  # fmt: skip
+        ours, anchor = _best_pair(n, scenario, repeats, quick, _vector_flying_steps_per_second)
         records.append(
             record(f"vector env, stabilising feedback, N = {n} ({scenario})", "steps/s", ours,
                    f"CartPole-v1 native vector env, balancing heuristic, N = {n}", anchor,

@@ -77,8 +77,11 @@ def make_config(
     elif preset is not None:
         raise ValueError("pass either preset or params, not both")
     rate = None if elevator_rate_limit_deg is None else elevator_rate_limit_deg * DEG
-    for name, value in (("elevator_limit_deg", elevator_limit_deg),
-                        ("alpha_limit_deg", alpha_limit_deg), ("theta_limit_deg", theta_limit_deg)):
+    for name, value in (
+        ("elevator_limit_deg", elevator_limit_deg),
+        ("alpha_limit_deg", alpha_limit_deg),
+        ("theta_limit_deg", theta_limit_deg),
+    ):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     return EnvConfig(
@@ -153,5 +156,3 @@ def initial_plant_states(draws: DrawBatch) -> np.ndarray:
     """``z0 = [x0, sin(phase), cos(phase)]`` at t = 0, shape ``(n, 5)``."""
     w = exosystem_state(0.0, draws.disturbance_frequency, draws.disturbance_phase)
     return np.concatenate([draws.x0, w], axis=1)
-
-

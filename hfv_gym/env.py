@@ -25,7 +25,7 @@ from hfv_gym.streams import noise_keys, normals, uniforms
 
 
 def validate_action(action: Any, n: int | None = None) -> np.ndarray:
-    """Return the action as a float64 array of shape ``(1,)`` (or ``(n, 1)``) or raise ValueError."""
+    """The action as float64 of shape ``(1,)`` (or ``(n, 1)``); ValueError naming a bad one."""
     try:
         a = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError) as err:
@@ -163,7 +163,9 @@ class HFVEnv(gym.Env):
         if forced is not None:
             draws = DrawBatch.from_draws([forced], scenario.max_commands)
         else:
-            draws = scenario.sample_batch(uniforms([self._key], [self._episode], scenario.n_uniforms))
+            draws = scenario.sample_batch(
+                uniforms([self._key], [self._episode], scenario.n_uniforms)
+            )
         self._begin(draws)
         return self._observe()[0], self._info()
 
@@ -185,7 +187,9 @@ class HFVEnv(gym.Env):
         self._x_c = (0.0, 0.0, 0.0)
         self._x_meas_prev = None
         self._noise_std = draws.sensor_noise[0]
-        self._noise_key = noise_keys([self._key], [self._episode]) if self._noise_std.any() else None
+        self._noise_key = (
+            noise_keys([self._key], [self._episode]) if self._noise_std.any() else None
+        )
 
     def step(self, action):
         if type(action) is np.ndarray and action.shape == (1,):

@@ -34,7 +34,7 @@ _GAUSS = (0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6)
 
 
 def augmented_matrix(A, B, amplitude, omega) -> np.ndarray:
-    """``M`` of the module docstring, shape ``(..., 6, 6)``; ``amplitude`` has shape ``(..., 3)``."""
+    """``M`` of the module docstring, ``(..., 6, 6)``; ``amplitude`` has shape ``(..., 3)``."""
     A = np.asarray(A, dtype=float)
     batch = A.shape[:-2]
     M = np.zeros(batch + (6, 6))
@@ -93,7 +93,9 @@ def advance(Phi: np.ndarray, zu: np.ndarray) -> np.ndarray:
     BLAS path at ``n = 1``, so one plant is padded to two and every batch size gives the same bits.
     """
     if zu.shape[-1] == 1:
-        return advance(np.concatenate([Phi, Phi], axis=-1), np.concatenate([zu, zu], axis=-1))[:, :1]
+        return advance(np.concatenate([Phi, Phi], axis=-1), np.concatenate([zu, zu], axis=-1))[
+            :, :1
+        ]
     return np.einsum("ijn,jn->in", Phi, zu)
 
 
@@ -108,7 +110,7 @@ def advance_one(rows: list[list[float]], z: list[float], u: float) -> list[float
 
 
 def zoh_transition(A, B, amplitude, omega, dt: float) -> np.ndarray:
-    """Exact one-step map ``Phi`` (``(..., 5, 6)``) for constant ``A``, ``B`` over ``dt`` seconds."""
+    """Exact one-step map ``Phi`` (``(..., 5, 6)``) for constant ``A``, ``B`` over ``dt`` s."""
     return expm_batched(augmented_matrix(A, B, amplitude, omega) * dt)[..., :N_Z, :]
 
 

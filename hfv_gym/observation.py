@@ -68,7 +68,9 @@ def decode(obs: np.ndarray, dS_max: float, elevator_limit: float) -> Measurement
         raise ValueError(f"observation must have shape ({N_OBS},) or (n, {N_OBS}), got {obs.shape}")
     if not np.isfinite(obs).all():
         bad = np.argwhere(~np.isfinite(obs))[0]
-        raise ValueError(f"observation has a non-finite entry {obs[tuple(bad)]!r} at index {bad.tolist()}")
+        raise ValueError(
+            f"observation has a non-finite entry {obs[tuple(bad)]!r} at index {bad.tolist()}"
+        )
     d = 1.0 / RAD_TO_DEG
     return Measurement(
         x=obs[..., 0:3] * d,

@@ -25,7 +25,7 @@ OUTPUT_LABELS = ("alphadot", "alpha", "q", "theta", "qdot")
 
 
 class DynamicCoefficients(NamedTuple):
-    """The compound coefficients of eqs 7-12 (18-23 when ``dS`` or ``inertia`` differ), 1/s or 1/s^2."""
+    """The compound coefficients of eqs 7-12 (18-23 when ``dS`` or ``inertia`` differ)."""
 
     Y_alpha: np.ndarray  # 1/s
     Y_delta_e: np.ndarray  # 1/s
@@ -103,9 +103,7 @@ def linear_model(
         ],
         axis=-2,
     )
-    B = np.stack(
-        [-c.Y_delta_e, c.M_delta_e - c.M_alphadot * c.Y_delta_e, zero], axis=-1
-    )[..., None]
+    B = np.stack([-c.Y_delta_e, c.M_delta_e - c.M_alphadot * c.Y_delta_e, zero], axis=-1)[..., None]
     return A, B
 
 
@@ -117,7 +115,7 @@ def _broadcast(c: DynamicCoefficients, gs: np.ndarray) -> tuple[DynamicCoefficie
 def state_derivative(
     A: np.ndarray, B: np.ndarray, x: np.ndarray, u: float | np.ndarray, d: np.ndarray | float = 0.0
 ) -> np.ndarray:
-    """Eq 57: ``xdot = A x + B u + d`` for ``x`` of shape ``(..., 3)`` and scalar-per-plant ``u``."""
+    """Eq 57: ``xdot = A x + B u + d`` for ``x`` of shape ``(..., 3)``, one ``u`` per plant."""
     u = np.asarray(u, dtype=float)
     return (A @ x[..., None])[..., 0] + B[..., 0] * u[..., None] + d
 

@@ -27,11 +27,15 @@ class HFVSB3VecEnv(VecEnv):
     hidden-truth entries copied into each info dict (default :data:`INFO_KEYS`; ``()`` is fastest).
     """
 
-    def __init__(self, num_envs: int = 1, info_keys: tuple[str, ...] = INFO_KEYS, **env_kwargs: Any):
+    def __init__(
+        self, num_envs: int = 1, info_keys: tuple[str, ...] = INFO_KEYS, **env_kwargs: Any
+    ):
         env_kwargs["autoreset_mode"] = AutoresetMode.SAME_STEP
         self.venv = HFVVectorEnv(num_envs=num_envs, **env_kwargs)
         self.info_keys = tuple(info_keys)
-        super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
+        super().__init__(
+            num_envs, self.venv.single_observation_space, self.venv.single_action_space
+        )
         self._actions: np.ndarray | None = None
         self.render_mode = None
 

@@ -278,13 +278,15 @@ SCENARIOS: dict[str, Scenario] = {
     for s in (
         Scenario(
             name="paper-nominal",
-            description="Section IV-A: morph at 8.5 s, d_mu* = 1 deg, nominal inertia, no disturbance",
+            description="Section IV-A: morph at 8.5 s, d_mu* = 1 deg, nominal inertia, "
+            "no disturbance",
             tracked=(True, True, True),
             commands=((0.0, PAPER_REFERENCE),),
         ),
         Scenario(
             name="paper-hybrid",
-            description="Section IV-B: IV-A plus inertia +-20 % (eq 81) and the disturbance of eq 82",
+            description="Section IV-B: IV-A plus inertia +-20 % (eq 81) and the disturbance "
+            "of eq 82",
             tracked=(True, True, True),
             commands=((0.0, PAPER_REFERENCE),),
             **_PAPER_HYBRID,
@@ -347,5 +349,7 @@ def get_scenario(scenario: str | Scenario) -> Scenario:
 
 
 def morph_area(t, morph_time, amplitude, rate: float = 1000.0):
-    """Eq 80: ``dS(t) = 0`` before ``morph_time``, then ``amplitude tanh(rate (t - morph_time))``, m^2."""
-    return np.where(t >= morph_time, amplitude * np.tanh(rate * np.maximum(t - morph_time, 0.0)), 0.0)
+    """Eq 80: ``dS = 0`` before ``morph_time``, then ``amplitude tanh(rate (t - morph_time))``."""
+    return np.where(
+        t >= morph_time, amplitude * np.tanh(rate * np.maximum(t - morph_time, 0.0)), 0.0
+    )

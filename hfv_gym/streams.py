@@ -55,7 +55,10 @@ def noise_keys(keys, episodes) -> np.ndarray:
 def normals(noise_key, steps) -> np.ndarray:
     """Standard normal variates, shape ``(n, 3)``: measurement noise of step ``steps[i]``."""
     with np.errstate(over="ignore"):
-        h = _mix(np.asarray(noise_key)[:, None] ^ (np.asarray(steps).astype(np.uint64)[:, None] + _GOLDEN))
+        h = _mix(
+            np.asarray(noise_key)[:, None]
+            ^ (np.asarray(steps).astype(np.uint64)[:, None] + _GOLDEN)
+        )
         h = _mix(h ^ (_CHANNELS + _GOLDEN))
     u = (h >> _S11).astype(np.float64) * (1.0 / 2**53)
     # Box-Muller on three pairs; 1 - u lies in (0, 1], so the logarithm is finite.

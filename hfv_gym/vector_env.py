@@ -10,7 +10,6 @@ both draw the episode from the same generator stream and step with the same exac
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import gymnasium as gym
@@ -31,7 +30,7 @@ from hfv_gym.env import validate_action
 from hfv_gym.integration import MORPH_SETTLED, advance, morph_step
 from hfv_gym.observation import N_OBS, OBS_BOUND, RAD_TO_DEG
 from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
-from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
+from hfv_gym.scenarios import DrawBatch, Scenario
 from hfv_gym.streams import noise_keys, normals, uniforms
 
 
@@ -142,13 +141,17 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         )  # fmt: skip
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         if self.autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}")
+            raise ValueError(
+                f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}"
+            )
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
         self.num_envs = int(num_envs)
         if max_episode_steps is None:
             max_episode_steps = self.config.steps_per_episode
         if not (isinstance(max_episode_steps, (int, np.integer)) and max_episode_steps >= 1):
-            raise ValueError(f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}")
+            raise ValueError(
+                f"max_episode_steps must be an integer >= 1, got {max_episode_steps!r}"
+            )
         self.max_episode_steps = int(max_episode_steps)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.single_observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (N_OBS,), np.float32)
@@ -237,7 +240,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             if not isinstance(forced, DrawBatch):
                 forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands)
             if len(forced) != N:
-                raise ValueError(f"options['draws'] must have num_envs = {N} entries, got {len(forced)}")
+                raise ValueError(
+                    f"options['draws'] must have num_envs = {N} entries, got {len(forced)}"
+                )
         everyone = np.arange(N)
         self._next_ready[:] = False
         if forced is not None:
@@ -340,7 +345,12 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         done = terminated | truncated
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             if done.any():
-                final = {"final_obs": obs, "final_info": info, "_final_obs": done, "_final_info": done}
+                final = {
+                    "final_obs": obs,
+                    "final_info": info,
+                    "_final_obs": done,
+                    "_final_info": done,
+                }
                 self._episodes[done] += 1
                 self._reset_envs(np.flatnonzero(done))
                 obs = self._observe(update_rate=False)
@@ -361,7 +371,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         dS = self._dS.copy()
         dS[idx] = np.where(
             t1 >= draws.morph_time,
-            draws.morph_amplitude * np.tanh(cfg.morph_rate * np.maximum(t1 - draws.morph_time, 0.0)),
+            draws.morph_amplitude
+            * np.tanh(cfg.morph_rate * np.maximum(t1 - draws.morph_time, 0.0)),
             0.0,
         )  # eq 80
         self._dS = dS
@@ -386,7 +397,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         x_c[:, idx] = values[np.arange(len(idx)), j].T
         self._x_c = x_c
         nxt = np.minimum(j + 1, times.shape[1] - 1)
-        self._next_cmd_time[idx] = np.where(j + 1 < times.shape[1], times[np.arange(len(idx)), nxt], np.inf)
+        self._next_cmd_time[idx] = np.where(
+            j + 1 < times.shape[1], times[np.arange(len(idx)), nxt], np.inf
+        )
         self._obs[3:6, idx] = x_c[:, idx] * RAD_TO_DEG
         self._next_event = min(self._next_cmd_time.min(), self._E[T.MORPH_START].min())
 

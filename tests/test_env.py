@@ -6,12 +6,11 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import stabilising_action
 from gymnasium.utils.env_checker import check_env
 
 import hfv_gym
 from hfv_gym import SCENARIOS
-
-from conftest import stabilising_action
 
 ALL_SCENARIOS = sorted(SCENARIOS)
 
@@ -40,7 +39,9 @@ def _rollout(env, seed, steps=300):
     trace = [obs]
     rng = np.random.default_rng(123)
     for _ in range(steps):
-        obs, reward, terminated, truncated, info = env.step(rng.uniform(-0.2, 0.2, 1).astype(np.float32))
+        obs, reward, terminated, truncated, info = env.step(
+            rng.uniform(-0.2, 0.2, 1).astype(np.float32)
+        )
         trace.append(np.append(obs, reward))
         if terminated or truncated:
             break
@@ -85,7 +86,7 @@ def test_time_limit_is_truncation_not_termination():
 def test_loss_of_control_terminates():
     env = _make("paper-nominal")
     env.reset(seed=0)
-    for step in range(2000):
+    for _ in range(2000):
         _, _, terminated, truncated, info = env.step(np.array([1.0], dtype=np.float32))
         if terminated:
             break

@@ -16,7 +16,9 @@ from hfv_gym.scenarios import morph_area
 def test_expm_batched_matches_scipy(scale):
     M = np.random.default_rng(1).standard_normal((50, 6, 6)) * scale
     expected = scipy.linalg.expm(M)
-    np.testing.assert_allclose(expm_batched(M), expected, rtol=1e-12, atol=1e-13 * np.abs(expected).max())
+    np.testing.assert_allclose(
+        expm_batched(M), expected, rtol=1e-12, atol=1e-13 * np.abs(expected).max()
+    )
 
 
 def _feedback_gain():
@@ -50,7 +52,9 @@ def test_twenty_second_episode_matches_solve_ivp():
         # The same held input law on each side; the ODE solve restarts at the morph's kink.
         cuts = [t0, *([draw.morph_time] if t0 < draw.morph_time < t1 else []), t1]
         for a, b in zip(cuts[:-1], cuts[1:]):
-            sol = solve_ivp(rhs, (a, b), x_ref, args=(u_ref,), method="DOP853", rtol=1e-10, atol=1e-14)
+            sol = solve_ivp(
+                rhs, (a, b), x_ref, args=(u_ref,), method="DOP853", rtol=1e-10, atol=1e-14
+            )
             x_ref = sol.y[:, -1]
         _, _, terminated, _, info = env.step(np.array([u_env / cfg.elevator_limit]))
         x_env = info["state"]
@@ -66,7 +70,9 @@ def test_advance_is_bit_identical_for_any_batch_size_and_on_floats():
     Phi, zu = rng.standard_normal((5, 6, 300)), rng.standard_normal((6, 300))
     full = advance(Phi, zu)
     for n in range(0, 300, 37):
-        np.testing.assert_array_equal(advance(Phi[:, :, n : n + 1], zu[:, n : n + 1])[:, 0], full[:, n])
+        np.testing.assert_array_equal(
+            advance(Phi[:, :, n : n + 1], zu[:, n : n + 1])[:, 0], full[:, n]
+        )
         floats = advance_one(Phi[:, :, n].tolist(), zu[:5, n].tolist(), float(zu[5, n]))
         np.testing.assert_array_equal(np.array(floats), full[:, n])
 

@@ -56,10 +56,13 @@ def test_matrices_have_the_structure_of_eqs_3_4():
     gs = p.g / p.V * np.sin(d_mu)
     np.testing.assert_allclose(A[0], [-c.Y_alpha + gs, 1.0, -gs])
     np.testing.assert_allclose(
-        A[1], [c.M_alpha - c.M_alphadot * (c.Y_alpha - gs), c.M_q + c.M_alphadot, -c.M_alphadot * gs]
+        A[1],
+        [c.M_alpha - c.M_alphadot * (c.Y_alpha - gs), c.M_q + c.M_alphadot, -c.M_alphadot * gs],
     )
     np.testing.assert_allclose(A[2], [0.0, 1.0, 0.0])
-    np.testing.assert_allclose(B[:, 0], [-c.Y_delta_e, c.M_delta_e - c.M_alphadot * c.Y_delta_e, 0.0])
+    np.testing.assert_allclose(
+        B[:, 0], [-c.Y_delta_e, c.M_delta_e - c.M_alphadot * c.Y_delta_e, 0.0]
+    )
 
 
 def test_linear_model_broadcasts_over_plants():
@@ -88,7 +91,12 @@ def test_outputs_overload_and_flight_path_angle():
 
 @pytest.mark.parametrize(
     "kwargs, match",
-    [({"Iy0": 0.0}, "Iy0"), ({"Iy0": -1.0}, "Iy0"), ({"V": float("nan")}, "V"), ({"bogus": 1.0}, "bogus")],
+    [
+        ({"Iy0": 0.0}, "Iy0"),
+        ({"Iy0": -1.0}, "Iy0"),
+        ({"V": float("nan")}, "V"),
+        ({"bogus": 1.0}, "bogus"),
+    ],
 )
 def test_bad_parameters_fail_with_the_value(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -3,14 +3,12 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import stabilising_action
 from gymnasium.vector import AutoresetMode
 
 import hfv_gym
 from hfv_gym.env import HFVEnv
 from hfv_gym.vector_env import HFVVectorEnv
-
-from conftest import stabilising_action
-
 
 _policy = stabilising_action
 
@@ -38,7 +36,7 @@ def test_sub_env_i_matches_single_env_with_seed_s_plus_i(scenario):
     singles = [HFVEnv(scenario=scenario) for _ in range(n)]
     obs_s = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
     need_reset = [False] * n
-    for k in range(steps):
+    for _ in range(steps):
         np.testing.assert_allclose(np.array(obs_s), obs_v, rtol=1e-6, atol=1e-6)
         action = _policy(obs_v)
         actions_s = [_policy(o) for o in obs_s]
