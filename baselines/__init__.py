@@ -1,0 +1,56 @@
+"""Classical controllers of ``hfv_gym/HFV-v0`` as stable-baselines3-style policies.
+
+Every controller implements ``predict(observation, state=None, episode_start=None,
+deterministic=True) -> (action, state)`` (:mod:`baselines.policy`) and is built from the
+environment's nominal design model and its own gains (:mod:`baselines.gains`)::
+
+    import gymnasium as gym, hfv_gym, baselines
+    env = gym.make("hfv_gym/HFV-v0", scenario="pitch-hybrid")
+    controller = baselines.make_controller("repaired-hybrid-ndi", env.unwrapped.design_model())
+    obs, info = env.reset(seed=0)
+    action, state = controller.predict(obs)
+
+The paper's controllers (eqs 29-77, :mod:`baselines.ndi`): ``ndi-nominal``, ``ndi-adaptive``,
+``ndi-smo``, ``ndi-hybrid``; none of them controls theta (``design/model.md`` 4.1). A repair that
+does, labelled so everywhere: ``repaired-hybrid-ndi`` (:mod:`baselines.repaired`). Textbook
+baselines: ``lqr-integral`` (:mod:`baselines.lqr`) and ``pid-cascade`` (:mod:`baselines.pid`).
+"""
+
+from __future__ import annotations
+
+from baselines.lqr import LQRIntegral
+from baselines.ndi import AdaptiveNDI, HybridNDI, NominalNDI, SlidingModeNDI
+from baselines.pid import CascadedPID
+from baselines.policy import Controller
+from baselines.repaired import RepairedHybridNDI
+from hfv_gym import DesignModel
+
+#: Registry: name -> controller class. Each class's ``label`` is its name, with "(repair)" for
+#: the repaired controller.
+CONTROLLERS: dict[str, type[Controller]] = {
+    "ndi-nominal": NominalNDI,
+    "ndi-adaptive": AdaptiveNDI,
+    "ndi-smo": SlidingModeNDI,
+    "ndi-hybrid": HybridNDI,
+    "repaired-hybrid-ndi": RepairedHybridNDI,
+    "lqr-integral": LQRIntegral,
+    "pid-cascade": CascadedPID,
+}
+
+
+def make_controller(name: str, design_model: DesignModel, **gains) -> Controller:
+    """Build the controller registered as ``name`` from a nominal design model.
+
+    ``gains`` are passed to the class's constructor (e.g. ``gains=RepairGains(omega=30)``).
+    Raises ``ValueError`` listing the valid names for an unknown name.
+    """
+    key = name.removesuffix(" (repair)")
+    if key not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; valid names: {sorted(CONTROLLERS)}")
+    return CONTROLLERS[key](design_model, **gains)
+
+
+__all__ = [
+    "CONTROLLERS", "AdaptiveNDI", "CascadedPID", "Controller", "HybridNDI", "LQRIntegral",
+    "NominalNDI", "RepairedHybridNDI", "SlidingModeNDI", "make_controller",
+]  # fmt: skip

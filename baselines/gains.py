@@ -1,0 +1,252 @@
+"""Every controller gain in one place, as frozen dataclasses (units in the field comments).
+
+The paper's Table 3 ("partial algorithm parameters") is missing from the text, so the
+variable-structure harmonic gains (w11, w22, w33 of eq 33 and k1, k2, k3 of eq 64) are chosen
+here, by one rule: a harmonic gain is the base gain divided by the reference area,
+``w_ii = w_i / S`` and ``k_i = phi_i / S``. Then ``K + K_hvs = K (1 + dS / S)``: every loop
+gain scales with ``(S + dS) / S``, the factor by which each aerodynamic term of eqs 18-23
+scales, so the gains grow with the control authority and with the terms the observer's
+switching gain must dominate (eq 69). At full morph (``dS_max = 3.21 m^2``) that is +11.9 %.
+What the paper does print is used as printed: K = diag(40, 0.6, 40) (eq 32) and R1, R2, R1_hvs,
+R2_hvs (eq 48); its P = diag(15, 2, 0) is not positive definite, so P solves a Lyapunov equation
+whose weight Q is the printed diagonal with the zero raised to 1 (see :class:`AdaptiveGains`).
+
+The repair's and the textbook baselines' gains are design choices, each field says how it was
+chosen; figures they reach are in the docstrings of the controllers and in their tests. None is
+tuned toward the paper's Table 4.
+
+Validation that needs only the numbers (signs, finiteness) is done here; validation that needs
+the design model (``phi dt < 2``, Hurwitz reference model, positive-definite P) is done when a
+controller is built. Both raise ``ValueError`` naming the offending value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+#: Reference area used by the harmonic-gain rule (Table 2), m^2.
+S_REF = 27.03
+
+
+def _check_nonnegative(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        values = value if isinstance(value, tuple) else (value,)
+        for v in values:
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(
+                    f"{type(obj).__name__}.{name} must be finite and >= 0, got {value!r}"
+                )
+
+
+def _check_positive(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        values = value if isinstance(value, tuple) else (value,)
+        for v in values:
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(
+                    f"{type(obj).__name__}.{name} must be finite and > 0, got {value!r}"
+                )
+
+
+def _check_triples(obj) -> None:
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, tuple) and len(value) != 3:
+            raise ValueError(f"{type(obj).__name__}.{f.name} must have 3 entries, got {value!r}")
+
+
+@dataclass(frozen=True)
+class NDIGains:
+    """Nominal variable-structure NDI, eqs 30-33."""
+
+    # K = diag(w_alpha, w_q, w_theta), 1/s (eq 32)
+    w: tuple[float, float, float] = (40.0, 0.6, 40.0)
+    # K_hvs = diag(w11, w22, w33) dS (eq 33), 1/(s m^2); rule w_ii = w_i / S_REF
+    w_hvs: tuple[float, float, float] = (40.0 / S_REF, 0.6 / S_REF, 40.0 / S_REF)
+
+    def __post_init__(self) -> None:
+        _check_triples(self)
+        _check_nonnegative(self, "w", "w_hvs")
+
+
+@dataclass(frozen=True)
+class ObserverGains:
+    """Sliding-mode disturbance observer, eqs 59-66.
+
+    ``v_i = -(phi_i + k_i dS) tanh(s_i / boundary_layer_i)`` (or ``sign(s_i)``). With the
+    paper's ``tanh(s)`` (boundary layer 1 in the units of ``s``) the observer is linear near the
+    sliding surface with gain ``(phi_i + k_i dS) / boundary_layer_i`` (1/s), and its forward-Euler
+    step is stable only for gain * dt < 2. phi = 100 gives 1.0 at dt = 0.01 s (1.12 at full
+    morph), half the bound, and dominates |xi| = |A x + d| (eq 69: a few rad/s^2 here). The
+    observer must track all of ``xi``, not only ``d``, so its lag matters in the q channel, where
+    ``A_q x`` is large: phi = 50 left an RMS error of 20 % of the eq-82 amplitude there, 100
+    leaves 6 % (``paper-hybrid``, nominal inertia).
+    """
+
+    phi: tuple[float, float, float] = (100.0, 100.0, 100.0)  # eq 62, units of xdot
+    # eq 64: phi_hvs = k dS, units of phi per m^2; rule k_i = phi_i / S_REF
+    k_hvs: tuple[float, float, float] = (100.0 / S_REF, 100.0 / S_REF, 100.0 / S_REF)
+    boundary_layer: tuple[float, float, float] = (1.0, 1.0, 1.0)  # tanh(s / eps), units of s
+    switching: str = "tanh"  # "tanh" (the paper's smooth choice) or "sign" (eq 61, chatters)
+
+    def __post_init__(self) -> None:
+        _check_triples(self)
+        _check_positive(self, "phi", "boundary_layer")
+        _check_nonnegative(self, "k_hvs")
+        if self.switching not in ("tanh", "sign"):
+            raise ValueError(
+                f"ObserverGains.switching must be 'tanh' or 'sign', got {self.switching!r}"
+            )
+
+
+@dataclass(frozen=True)
+class AdaptiveGains:
+    """Model-reference adaptive laws for Theta1 (1x3) and Theta2 (1x1), eqs 46-56.
+
+    The reference model's error dynamics are ``A_e = A_cl(dS) - l_theta e3 e3^T`` (the nominal
+    NDI closed loop, whose pitch-angle eigenvalue is 0, with closed-loop-reference-model feedback
+    of the theta error). P solves ``A_e(0)^T P + P A_e(0) = -Q`` unless given.
+    """
+
+    R1: tuple[float, float, float] = (0.5, 0.5, 0.5)  # diag of R1 (eq 48)
+    # diag of R1,hvs, reached at |dS| = dS_max (eq 48)
+    R1_hvs: tuple[float, float, float] = (15.0, 15.0, 15.0)
+    R2: float = 20.0  # eq 48
+    R2_hvs: float = 20.0  # at |dS| = dS_max (eq 48)
+    # Lyapunov weight: the printed P = diag(15, 2, 0) with its zero raised to 1
+    Q: tuple[float, float, float] = (15.0, 2.0, 1.0)
+    l_theta: float = 1.0  # closed-loop reference-model feedback on the theta error, 1/s
+    # explicit P (3x3); None: from the Lyapunov equation
+    P: tuple[tuple[float, ...], ...] | None = None
+    # I_y1 of eq 35, the assumed bound |dIy| <= I_y1 on the relative inertia error; it sets the
+    # projection box of Theta (matching values for any inertia in the bound). 0.5 covers every
+    # scenario (heldout draws up to 0.4).
+    inertia_bound: float = 0.5
+    # sigma-modification: Theta leaks toward the nominal (0, 1) at this rate, 1/s. Chosen small
+    # (a 20 s time constant, one episode): it bounds the drift the unmodelled disturbance causes
+    # without undoing the adaptation within an episode.
+    sigma: float = 0.05
+    # dead zone on B^T P e1, 1/s: no adaptation while the model-following error is within it
+    # (0 = the printed laws; a repair uses it against measurement noise)
+    dead_zone: float = 0.0
+    # normalisation: the largest fraction of a one-step prediction error one step may correct
+    step_fraction: float = 0.2
+
+    def __post_init__(self) -> None:
+        _check_nonnegative(self, "R1", "R1_hvs", "R2", "R2_hvs", "sigma", "dead_zone")
+        for name in ("R1", "R1_hvs", "Q"):
+            if len(getattr(self, name)) != 3:
+                raise ValueError(
+                    f"AdaptiveGains.{name} must have 3 entries, got {getattr(self, name)!r}"
+                )
+        for q in self.Q:
+            if not (math.isfinite(q) and q > 0):
+                raise ValueError(
+                    f"AdaptiveGains.Q must be positive definite (entries > 0), got {self.Q!r}"
+                )
+        if not (0.0 < self.step_fraction < 2.0):
+            raise ValueError(
+                f"AdaptiveGains.step_fraction must be in (0, 2), got {self.step_fraction!r}"
+            )
+        if not (0.0 < self.inertia_bound < 1.0):
+            raise ValueError(
+                f"AdaptiveGains.inertia_bound must be in (0, 1), got {self.inertia_bound!r}"
+            )
+        if not math.isfinite(self.l_theta):
+            raise ValueError(f"AdaptiveGains.l_theta must be finite, got {self.l_theta!r}")
+
+
+@dataclass(frozen=True)
+class RepairGains:
+    """REPAIR (not the paper's): theta-channel NDI with sliding-mode and adaptive compensation.
+
+    Chosen on the nominal model and the elevator limit, then checked on ``pitch-hybrid``,
+    ``train`` and ``heldout`` (the figures are in :mod:`baselines.repaired`): ``omega`` is the
+    fastest theta loop whose 3.27 deg step stays inside the 10 deg elevator limit (the initial
+    command is about ``omega^2 * step / |B_q|``: 0.169 rad at 35 rad/s); ``zeta = 0.9`` keeps the
+    overshoot below 0.5 % with the observer in the loop (0.8 gave 1-1.7 %). The observer's q
+    channel is a critically damped type-2 loop at 20 rad/s (``phi1 = 2 w``, ``phi2 = w^2``);
+    its theta channel is slower, 10 rad/s, because its residual differences the measured theta and
+    so carries the sensor noise into the elevator through ``k1`` (at 20 rad/s the elevator's
+    total variation under the ``train`` noise was 3 times that at 10 rad/s, for 10 % better IAE).
+    """
+
+    omega: float = 35.0  # theta-loop natural frequency at dS = 0, rad/s
+    zeta: float = 0.9  # theta-loop damping ratio
+    omega_hvs: float = 35.0 / S_REF  # harmonic gain, rad/s per m^2 (rule: omega / S_REF)
+    observer_phi1: tuple[float, float, float] = (40.0, 40.0, 20.0)  # proportional switching gain
+    observer_phi2: tuple[float, float, float] = (400.0, 400.0, 100.0)  # integral switching gain
+    observer_boundary_layer: tuple[float, float, float] = (1.0, 1.0, 1.0)  # units of s
+    adapt: bool = True  # passive adaptive compensation of the inertia on
+
+    def __post_init__(self) -> None:
+        _check_triples(self)
+        _check_positive(self, "omega", "zeta", "observer_phi1", "observer_phi2",
+                        "observer_boundary_layer")  # fmt: skip
+        _check_nonnegative(self, "omega_hvs")
+
+
+#: The repair's adaptation: the printed R gains with a dead zone against sensor noise and a
+#: normalisation 40 times tighter than the paper controllers' (a step corrects at most 0.5 % of
+#: its one-step error). Faster settings let transients drive Theta2 the wrong way (to its bound
+#: with the true value 1/3 away on a ``heldout`` draw), and the observer, which already absorbs
+#: the inertia mismatch as a lumped disturbance, then sees a plant gain up to 2.2 times nominal.
+REPAIR_ADAPTATION = AdaptiveGains(dead_zone=1.0, step_fraction=0.005)
+
+
+@dataclass(frozen=True)
+class LQRGains:
+    """Weights of the discrete LQR with integral action (:mod:`baselines.lqr`), SI units.
+
+    State ``[alpha, q, theta - theta_c, zeta]`` (rad, rad/s, rad, rad s), input delta_e (rad).
+    Only theta and its integral are weighted. R sets the fast closed-loop pair at
+    -44.7 +- 46.3j rad/s (``design/findings.md``: near -46 +- 45j works at this step; R = 1e-3
+    puts it at -79 +- 83j and saturates longer); the integral weight 300 moves the integrator pole
+    to -17 rad/s for disturbance rejection (theta IAE on pitch-hybrid, seeds 0-2: weight 10 gave
+    0.0101 rad s, 100 gave 0.0050, 300 gave 0.0037). With the reference on the error
+    (``setpoint_weight = 1``) the integrator's zero overshoots by 18 %; 0.7 gives 0.25 %.
+    """
+
+    Q: tuple[float, float, float, float] = (0.0, 0.0, 1.0, 300.0)
+    R: float = 1e-2
+    # setpoint weight b: the proportional term acts on theta - b theta_c (b = 1: on the error)
+    setpoint_weight: float = 0.7
+
+    def __post_init__(self) -> None:
+        if len(self.Q) != 4:
+            raise ValueError(f"LQRGains.Q must have 4 entries, got {self.Q!r}")
+        _check_nonnegative(self, "Q")
+        _check_positive(self, "R")
+        if not (0.0 <= self.setpoint_weight <= 1.0):
+            raise ValueError(
+                f"LQRGains.setpoint_weight must be in [0, 1], got {self.setpoint_weight!r}"
+            )
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """Cascaded PI pitch autopilot (:mod:`baselines.pid`).
+
+    Loop-shaping rules, applied on the nominal model: inner q loop bandwidth ``kp_q`` = 80 rad/s,
+    inner integral zero a decade below it (``ki_q / kp_q`` = 6.25 rad/s); outer crossover
+    ``kp_theta`` = 25 rad/s, about a third of the inner bandwidth, outer integral zero at
+    6 rad/s; setpoint weight 0.7 against the zero's overshoot. On pitch-nominal this gave
+    theta IAE 0.0030 rad s with 0.13 % overshoot (outer 20 / 100 gave 0.0033 with 2.8 %).
+    """
+
+    kp_theta: float = 25.0  # outer proportional, (rad/s)/rad
+    ki_theta: float = 150.0  # outer integral, (rad/s)/(rad s)
+    setpoint_weight: float = 0.7  # outer proportional acts on b theta_c - theta
+    kp_q: float = 80.0  # inner proportional, (rad/s^2)/(rad/s)
+    ki_q: float = 500.0  # inner integral, (rad/s^2)/(rad)
+
+    def __post_init__(self) -> None:
+        _check_nonnegative(self, "ki_theta", "ki_q")
+        _check_positive(self, "kp_theta", "kp_q")
+        if not (0.0 <= self.setpoint_weight <= 1.0):
+            raise ValueError(
+                f"PIDGains.setpoint_weight must be in [0, 1], got {self.setpoint_weight!r}"
+            )

@@ -1,0 +1,123 @@
+"""Shared helpers of the ``test_baselines_*`` tests: one rollout loop and the step metrics.
+
+Not a test module (no ``test_`` prefix); the tests import it from their own directory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+
+import hfv_gym
+from hfv_gym.scenarios import SCENARIOS
+
+
+def make_env(scenario: str, **kwargs):
+    return gym.make(hfv_gym.ENV_ID, scenario=scenario, **kwargs)
+
+
+def draw_for(scenario: str, seed: int, **changes):
+    """The draw ``HFVEnv.reset(seed=seed)`` would make, with fields replaced by ``changes``."""
+    env = make_env(scenario)
+    env.reset(seed=seed)
+    draw = env.unwrapped.draw
+    return dataclasses.replace(draw, **changes) if changes else draw
+
+
+def scenario_draw(scenario: str, rng_seed: int, **changes):
+    """A draw sampled from the scenario with its own generator, fields replaced by ``changes``."""
+    draw = SCENARIOS[scenario].sample(np.random.default_rng(rng_seed))
+    return dataclasses.replace(draw, **changes) if changes else draw
+
+
+def rollout(
+    controller,
+    scenario: str,
+    seed: int = 0,
+    steps: int | None = None,
+    draw=None,
+    env_kwargs: dict | None = None,
+    keep_state: bool = False,
+) -> dict[str, np.ndarray]:
+    """Run ``controller`` for one episode; arrays over steps of what it saw and what happened.
+
+    ``state`` rows are the true plant state after each step (times ``t`` = dt, 2 dt, ...);
+    ``obs`` the observation the controller acted on, ``obs_state`` and ``obs_disturbance`` the
+    hidden truth at that observation's time; ``diag`` (with ``keep_state``) the controller's
+    diagnostics after each ``predict``.
+    """
+    env = make_env(scenario, **(env_kwargs or {}))
+    obs, info = env.reset(seed=seed, options={"draw": draw} if draw is not None else None)
+    steps = steps if steps is not None else env.unwrapped.config.steps_per_episode
+    state, start = None, np.array([True])
+    keys = ("t", "obs", "obs_state", "obs_disturbance", "action", "state", "reference",
+            "elevator", "disturbance", "dS")  # fmt: skip
+    out = {k: [] for k in keys}
+    diag = []
+    for _ in range(steps):
+        action, state = controller.predict(obs, state=state, episode_start=start)
+        start = np.array([False])
+        out["obs"].append(obs)
+        out["obs_state"].append(info["state"])
+        out["obs_disturbance"].append(info["disturbance"])
+        out["action"].append(action)
+        if keep_state:
+            diag.append(controller.diagnostics(state))
+        obs, _, terminated, truncated, info = env.step(action)
+        out["t"].append(info["t"])
+        out["state"].append(info["state"])
+        out["reference"].append(info["reference"])
+        out["elevator"].append(info["elevator"])
+        out["disturbance"].append(info["disturbance"])
+        out["dS"].append(info["dS"])
+        if terminated or truncated:
+            break
+    result = {k: np.asarray(v) for k, v in out.items()}
+    result["terminated"] = np.asarray(terminated)
+    result["dt"] = np.asarray(env.unwrapped.config.dt)
+    if keep_state:
+        result["diag"] = {k: np.concatenate([d[k] for d in diag]) for k in diag[0]}
+    return result
+
+
+def step_metrics(
+    run: dict, channel: int = 2, band: float = 0.02, until: float | None = None
+) -> dict:
+    """Metrics of the response of ``channel`` to its (single) step command.
+
+    ``iae`` (rad s) integrates ``|x - x_c|`` over the run (or up to ``until`` s) as the sum over
+    the states after each step times ``dt`` (right Riemann sum: the error at t = 0 is not
+    counted); ``overshoot``
+    (%) is the largest excursion past the command relative to the step; ``settling`` (s) is the
+    time after which ``|x - x_c|`` stays within ``band`` of the step (``inf`` if it ends outside);
+    ``ss_error`` is the mean ``|x - x_c|`` over the last second.
+    """
+    t, x, ref, dt = (
+        run["t"],
+        run["state"][:, channel],
+        run["reference"][:, channel],
+        float(run["dt"]),
+    )
+    if until is not None:
+        keep = t <= until + 1e-9
+        t, x, ref = t[keep], x[keep], ref[keep]
+    err = x - ref
+    step = ref[-1]
+    iae = float(np.abs(err).sum() * dt)
+    overshoot = float(max(0.0, np.max(np.sign(step) * err)) / abs(step) * 100.0) if step else np.nan
+    outside = np.flatnonzero(np.abs(err) > band * abs(step))
+    if outside.size == 0:
+        settling = 0.0
+    elif outside[-1] == len(err) - 1:
+        settling = np.inf
+    else:
+        settling = float(t[outside[-1] + 1])  # from the first sample that stays inside
+    n_last = max(1, int(round(1.0 / dt)))
+    return {
+        "iae": iae,
+        "overshoot": overshoot,
+        "settling": settling,
+        "ss_error": float(np.abs(err[-n_last:]).mean()),
+    }
