@@ -4,6 +4,8 @@ Every policy goes through :func:`rollout` the same way: a native vector environm
 sub-environment per seed, reset with exactly those seeds, so every policy meets the same inertia,
 ``d_mu*``, disturbance, morph and command draws (common random numbers). A policy is anything
 with stable-baselines3's ``predict(observation, state, episode_start, deterministic)``.
+:func:`rollout_batch` runs several (scenario, seeds) jobs in lockstep with one ``predict`` call
+per step for all of them (the benchmark suite's units); each job's record is the same as alone.
 """
 
 from __future__ import annotations
@@ -72,66 +74,107 @@ def rollout(
     max_steps: int | None = None,
 ) -> Trajectory:
     """Run ``policy`` deterministically on ``scenario``, one episode per seed, and record it."""
-    scenario = get_scenario(scenario)
-    seeds = np.asarray(list(seeds), dtype=np.int64)
-    if seeds.ndim != 1 or len(seeds) == 0:
-        raise ValueError(f"seeds must be a non-empty list of integers, got {seeds!r}")
-    venv = HFVVectorEnv(num_envs=len(seeds), scenario=scenario, max_episode_steps=max_steps,
-                        **(env_kwargs or {}))  # fmt: skip
-    N, T = len(seeds), venv.max_episode_steps
-    obs, info = venv.reset(seed=[int(s) for s in seeds])
-    draws = venv.draws  # before any autoreset replaces a finished episode's column
-    rec = _Recorder(T, N, obs.shape[1])
-    rec.record(0, obs, info)
-    alive = np.ones((T + 1, N), dtype=bool)
-    terminated_any = np.zeros(N, dtype=bool)
+    return rollout_batch(policy, [(scenario, seeds)], policy_name=policy_name,
+                         env_kwargs=env_kwargs, max_steps=max_steps)[0]  # fmt: skip
+
+
+def rollout_batch(
+    policy: Policy,
+    jobs,
+    *,
+    policy_name: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    max_steps: int | None = None,
+) -> list[Trajectory]:
+    """:func:`rollout` of several ``(scenario, seeds)`` jobs in lockstep, one trajectory each.
+
+    Each job has its own vector environment, reset with its own seeds, exactly as in
+    :func:`rollout`; only the policy is shared: every step it gets the stacked observations of all
+    jobs in one ``predict`` call. A controller's per-call overhead then counts once per step,
+    not once per job. Rows are independent (a policy's state is per environment), so each
+    trajectory equals what :func:`rollout` records for that job alone, up to floating-point
+    summation order in batched matrix products.
+    """
+    jobs = [(get_scenario(sc), _seeds(seeds)) for sc, seeds in jobs]
+    if not jobs:
+        raise ValueError("rollout_batch needs at least one (scenario, seeds) job")
+    venvs = [HFVVectorEnv(num_envs=len(seeds), scenario=sc, max_episode_steps=max_steps,
+                          **(env_kwargs or {})) for sc, seeds in jobs]  # fmt: skip
+    sizes = [len(seeds) for _, seeds in jobs]
+    bounds = np.cumsum([0] + sizes)
+    slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+    N, T = int(bounds[-1]), max(v.max_episode_steps for v in venvs)
+    recs, obs_parts, draws = [], [], []
+    for venv, (_, seeds) in zip(venvs, jobs):
+        obs, info = venv.reset(seed=[int(s) for s in seeds])
+        draws.append(venv.draws)  # before any autoreset replaces a finished episode's column
+        rec = _Recorder(venv.max_episode_steps, len(seeds), obs.shape[1])
+        rec.record(0, obs, info)
+        recs.append(rec)
+        obs_parts.append(obs)
+    obs = np.concatenate(obs_parts)
     state, episode_start = None, np.ones(N, dtype=bool)
     diagnostics: dict[str, np.ndarray] = {}
     has_diagnostics = callable(getattr(policy, "diagnostics", None))
     spent = 0.0
-    last = T
     for k in range(T):
+        active = [j for j, rec in enumerate(recs) if rec.last is None]
+        if not active:
+            break
         tic = time.perf_counter()
-        action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+        action, state = policy.predict(obs, state=state, episode_start=episode_start,
+                                       deterministic=True)  # fmt: skip
         spent += time.perf_counter() - tic
         if has_diagnostics:
-            _store(diagnostics, k, T, policy.diagnostics(state))
+            running = np.zeros(N, dtype=bool)
+            for j in active:
+                running[slices[j]] = True
+            _store(diagnostics, k, T, policy.diagnostics(state), running)
         episode_start = np.zeros(N, dtype=bool)
         action = np.asarray(action, dtype=np.float32).reshape(N, 1)
-        obs, reward, terminated, truncated, info = venv.step(action)
-        rec.action[k], rec.reward[k] = action[:, 0], reward
-        rec.record(k + 1, obs, info)
-        alive[k + 1] = alive[k] & ~rec.done
-        terminated_any |= terminated & alive[k]
-        rec.done = rec.done | terminated | truncated
-        if rec.done.all():
-            last = k + 1
-            break
-    if has_diagnostics:
-        _store(diagnostics, last, T, policy.diagnostics(state))
-    cut = last + 1
-    return Trajectory(
-        scenario=scenario.name,
-        policy=policy_name or getattr(policy, "label", type(policy).__name__),
-        seeds=seeds,
-        dt=venv.config.dt,
-        t=np.arange(cut) * venv.config.dt,
-        state=rec.state[:cut],
-        reference=rec.reference[:cut],
-        observation=rec.observation[:cut],
-        elevator=rec.elevator[:cut],
-        dS=rec.dS[:cut],
-        disturbance=rec.disturbance[:cut],
-        action=rec.action[:last],
-        reward=rec.reward[:last],
-        alive=alive[:cut],
-        terminated=terminated_any,
-        tracked=scenario.tracked,
-        elevator_limit=venv.config.elevator_limit,
-        draws=draws,
-        diagnostics={k: v[:cut] for k, v in diagnostics.items()},
-        predict_seconds=spent,
-    )
+        for j in active:
+            rec, sl = recs[j], slices[j]
+            obs_j, reward, terminated, truncated, info = venvs[j].step(action[sl])
+            rec.step(k, action[sl, 0], obs_j, reward, terminated, truncated, info)
+            obs[sl] = obs_j
+            if rec.last is not None:  # its final row repeats the last controller state
+                for value in diagnostics.values():
+                    value[k + 1, sl] = value[k, sl]
+    name = policy_name or getattr(policy, "label", type(policy).__name__)
+    out = []
+    for j, ((scenario, seeds), venv, rec, sl) in enumerate(zip(jobs, venvs, recs, slices)):
+        last = rec.last if rec.last is not None else venv.max_episode_steps
+        cut = last + 1
+        out.append(Trajectory(
+            scenario=scenario.name,
+            policy=name,
+            seeds=seeds,
+            dt=venv.config.dt,
+            t=np.arange(cut) * venv.config.dt,
+            state=rec.state[:cut],
+            reference=rec.reference[:cut],
+            observation=rec.observation[:cut],
+            elevator=rec.elevator[:cut],
+            dS=rec.dS[:cut],
+            disturbance=rec.disturbance[:cut],
+            action=rec.action[:last],
+            reward=rec.reward[:last],
+            alive=rec.alive[:cut],
+            terminated=rec.terminated_any,
+            tracked=scenario.tracked,
+            elevator_limit=venv.config.elevator_limit,
+            draws=draws[j],
+            diagnostics={key: v[:cut, sl] for key, v in diagnostics.items()},
+            predict_seconds=spent * len(seeds) / N,  # shared calls, split by rows
+        ))  # fmt: skip
+    return out
+
+
+def _seeds(seeds) -> np.ndarray:
+    seeds = np.asarray(list(seeds), dtype=np.int64)
+    if seeds.ndim != 1 or len(seeds) == 0:
+        raise ValueError(f"seeds must be a non-empty list of integers, got {seeds!r}")
+    return seeds
 
 
 class _Recorder:
@@ -145,26 +188,43 @@ class _Recorder:
         self.action = np.zeros((T, N), dtype=np.float32)
         self.reward = np.zeros((T, N))
         self.done = np.zeros(N, dtype=bool)
+        self.alive = np.ones((T + 1, N), dtype=bool)
+        self.terminated_any = np.zeros(N, dtype=bool)
+        self.T = T
+        self.last: int | None = None  # number of steps taken, once every episode has ended
+
+    def step(self, k: int, action, obs, reward, terminated, truncated, info) -> None:
+        """Record step ``k`` (from row ``k`` to ``k + 1``)."""
+        self.action[k], self.reward[k] = action, reward
+        self.record(k + 1, obs, info)
+        self.alive[k + 1] = self.alive[k] & ~self.done
+        self.terminated_any |= terminated & self.alive[k]
+        self.done = self.done | terminated | truncated
+        if self.done.all() or k + 1 >= self.T:
+            self.last = k + 1
 
     def record(self, k: int, obs, info) -> None:
         # Rows of finished episodes are frozen at their last value (the autoreset is not recorded).
         keep = ~self.done
-        if k == 0:
-            keep = np.ones_like(keep)
+        everyone = k == 0 or not self.done.any()  # the common case: a plain copy
         for name, value in (("state", info["state"]), ("reference", info["reference"]),
                             ("observation", obs), ("elevator", info["elevator"]),
                             ("dS", info["dS"]), ("disturbance", info["disturbance"])):  # fmt: skip
             row = getattr(self, name)
-            row[k] = np.where(_expand(keep, value), value, row[k - 1] if k else value)
+            if everyone:
+                row[k] = value
+            else:
+                row[k] = np.where(_expand(keep, value), value, row[k - 1])
 
 
 def _expand(mask: np.ndarray, value: np.ndarray) -> np.ndarray:
     return mask.reshape(mask.shape + (1,) * (np.ndim(value) - 1))
 
 
-def _store(diagnostics: dict, k: int, T: int, values: dict) -> None:
+def _store(diagnostics: dict, k: int, T: int, values: dict, rows: np.ndarray) -> None:
+    """Write row ``k`` of each diagnostic for the environments ``rows`` (a mask) still running."""
     for name, value in values.items():
         value = np.asarray(value)
         if name not in diagnostics:
             diagnostics[name] = np.full((T + 1,) + value.shape, np.nan)
-        diagnostics[name][k] = value
+        diagnostics[name][k, rows] = value[rows]

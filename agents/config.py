@@ -1,0 +1,92 @@
+"""The arguments of one training run, cleanrl style: a dataclass, one docstring per field."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+#: Algorithms ``hfv-train`` knows, by rl-zoo3's names ("ppo_lstm" is sb3-contrib's RecurrentPPO).
+ALGOS = ("ppo", "sac", "td3", "ppo_lstm")
+ON_POLICY = ("ppo", "ppo_lstm")
+#: Training environments are seeded from here (``TRAIN_SEED_BASE + 1000 * seed + i``), far from
+#: the benchmark's seeds 0..N-1, its held-out seeds 1_000_000 + s and the evaluation seeds.
+TRAIN_SEED_BASE = 5_000_000
+#: Seeds of the evaluation during training (best-model selection); the benchmark uses 0..N-1.
+EVAL_SEED = 10_000
+#: Seeds of the final held-out evaluation written into metadata.json (never used for selection).
+FINAL_EVAL_SEED = 20_000
+
+
+@dataclass
+class TrainConfig:
+    seed: int = 0
+    """seed of torch, numpy and the training environments' episode streams"""
+    algo: str = "ppo"
+    """algorithm: ppo, sac, td3 or ppo_lstm (sb3-contrib's RecurrentPPO)"""
+    timesteps: int | None = None
+    """total environment steps (default: n_timesteps of the hyperparameter file)"""
+    scenario: str = "train"
+    """scenario the agent is trained on"""
+    residual: str | None = None
+    """name of a classical controller (baselines) the agent's action is added to, or None"""
+    residual_scale: float = 0.2
+    """the agent's action is multiplied by this before it is added to the controller's"""
+    hyperparams: str | None = None
+    """rl-zoo3 YAML file (default agents/zoo/<algo>.yml, <algo>_residual.yml for residual)"""
+    n_envs: int | None = None
+    """number of parallel environments (default: n_envs of the hyperparameter file)"""
+    eval_scenario: str = "pitch-hybrid"
+    """scenario of the evaluation during training and of the final evaluation"""
+    eval_episodes: int = 16
+    """episodes per evaluation (seeds EVAL_SEED.. during training, FINAL_EVAL_SEED.. at the end)"""
+    eval_freq: int = 100_000
+    """environment steps between evaluations (0: none)"""
+    checkpoint_freq: int = 100_000
+    """environment steps between checkpoints (model, VecNormalize, replay buffer)"""
+    runs_dir: str = "runs"
+    """folder of the run directories"""
+    run_name: str | None = None
+    """run directory name (default: <algo>[-residual-<controller>]_<scenario>_s<seed>)"""
+    progress_bar: bool = True
+    """show a progress bar"""
+    torch_threads: int = 1
+    """torch threads (the machine is shared: keep 1)"""
+    verbose: int = 1
+    """stable-baselines3 verbosity"""
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"unknown algo {self.algo!r}; valid algos: {list(ALGOS)}")
+        if self.timesteps is not None and self.timesteps < 1:
+            raise ValueError(f"timesteps must be >= 1, got {self.timesteps}")
+        if self.n_envs is not None and self.n_envs < 1:
+            raise ValueError(f"n_envs must be >= 1, got {self.n_envs}")
+        if not self.residual_scale > 0:
+            raise ValueError(f"residual_scale must be > 0, got {self.residual_scale}")
+        if self.eval_episodes < 1:
+            raise ValueError(f"eval_episodes must be >= 1, got {self.eval_episodes}")
+
+    @property
+    def name(self) -> str:
+        """The run's name: what was trained, on what, with which seed."""
+        if self.run_name:
+            return self.run_name
+        what = self.algo if self.residual is None else f"{self.algo}-residual-{self.residual}"
+        return f"{what}_{self.scenario}_s{self.seed}"
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def fields_help(cls) -> dict[str, str]:
+        """Field name -> its docstring, for the command line's --help."""
+        import ast
+        import inspect
+
+        tree = ast.parse(inspect.getsource(cls))
+        body = tree.body[0].body
+        out = {}
+        for node, nxt in zip(body, body[1:]):
+            if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr):
+                out[node.target.id] = nxt.value.value
+        return out

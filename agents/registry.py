@@ -1,0 +1,148 @@
+"""Shipped agents by name: ``list_agents()`` and ``load_agent(name_or_path)``.
+
+A shipped agent is a folder ``agents/trained/<name>/`` with ``model.zip``, ``vecnormalize.pkl``
+(if the run normalized observations) and ``metadata.json`` (how it was made, see
+:mod:`agents.train`). ``load_agent`` accepts such a name or the path of any folder laid out the
+same way, and returns a policy with ``predict(obs, state, episode_start, deterministic)`` that
+applies the saved normalization (and, for a residual agent, the classical controller).
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+
+from hfv_gym.observation import N_OBS, OBSERVATION_LABELS
+
+TRAINED_DIR = Path(__file__).parent / "trained"
+
+
+def list_agents() -> list[str]:
+    """Names of the shipped agents (folders of ``agents/trained`` with a model and metadata)."""
+    if not TRAINED_DIR.is_dir():
+        return []
+    return sorted(
+        p.name
+        for p in TRAINED_DIR.iterdir()
+        if (p / "model.zip").is_file() and (p / "metadata.json").is_file()
+    )
+
+
+def load_agent(name_or_path: str | Path, label: str | None = None):
+    """The agent ``name_or_path`` (a name of :func:`list_agents` or a folder) as a policy."""
+    folder = _agent_folder(name_or_path)
+    metadata = _read_metadata(folder)
+    normalizer = folder / "vecnormalize.pkl"
+    return _policy(
+        folder / "model.zip",
+        normalizer if normalizer.exists() else None,
+        metadata,
+        label or Path(folder).name,
+    )
+
+
+def load_run_policy(run_dir: Path, which: str, config):
+    """The ``best`` or ``final`` model of a run directory as a policy (FileNotFoundError)."""
+    run_dir = Path(run_dir)
+    if which == "best":
+        model, normalizer = (
+            run_dir / "best" / "best_model.zip",
+            run_dir / "best" / "vecnormalize.pkl",
+        )
+    else:
+        model, normalizer = run_dir / "final_model.zip", run_dir / "final_vecnormalize.pkl"
+    if not model.exists():
+        raise FileNotFoundError(model)
+    metadata = {
+        "algo": config.algo,
+        "residual": config.residual,
+        "residual_scale": config.residual_scale,
+        "observation_labels": list(OBSERVATION_LABELS),
+    }
+    return _policy(
+        model, normalizer if normalizer.exists() else None, metadata, f"{config.name}:{which}"
+    )
+
+
+def _agent_folder(name_or_path) -> Path:
+    name = str(name_or_path)
+    if name in list_agents():
+        return TRAINED_DIR / name
+    path = Path(name)
+    if path.is_dir() and (path / "model.zip").is_file() and (path / "metadata.json").is_file():
+        return path
+    raise ValueError(
+        f"unknown agent {name!r}: not a shipped agent nor a folder with model.zip and "
+        f"metadata.json; shipped agents: {list_agents()}"
+    )
+
+
+def _read_metadata(folder: Path) -> dict:
+    try:
+        return json.loads((folder / "metadata.json").read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{folder / 'metadata.json'} is not valid JSON: {e}") from e
+
+
+def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, label: str):
+    from agents.train import algo_class
+
+    algo = metadata.get("algo")
+    labels = metadata.get("observation_labels")
+    if labels is not None and list(labels) != list(OBSERVATION_LABELS):
+        raise ValueError(
+            f"agent {label!r} was made for another observation space (labels {labels}); "
+            f"this hfv_gym observes {list(OBSERVATION_LABELS)}"
+        )
+    try:
+        model = algo_class(algo).load(
+            model_path,
+            device="cpu",
+            custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0},
+        )
+    except KeyError as e:
+        raise ValueError(f"agent {label!r}: unknown algo {algo!r} in its metadata") from e
+    except Exception as e:  # a damaged zip fails in many ways (BadZipFile, AssertionError, ...)
+        raise ValueError(
+            f"{model_path} is not a readable stable-baselines3 {algo} model: {e}"
+        ) from e
+    if tuple(model.observation_space.shape) != (N_OBS,):
+        raise ValueError(
+            f"agent {label!r} was made for another observation space: shape "
+            f"{model.observation_space.shape}, this hfv_gym observes ({N_OBS},)"
+        )
+    normalizer = None
+    if normalizer_path is not None:
+        try:
+            with open(normalizer_path, "rb") as f:
+                normalizer = pickle.load(f)
+        except Exception as e:
+            raise ValueError(f"{normalizer_path} is not a readable VecNormalize file: {e}") from e
+        if tuple(normalizer.observation_space.shape) != (N_OBS,):
+            raise ValueError(
+                f"{normalizer_path} normalizes another observation space: shape "
+                f"{normalizer.observation_space.shape}"
+            )
+    return make_policy(
+        model, normalizer, metadata.get("residual"), metadata.get("residual_scale"), label
+    )
+
+
+def make_policy(model, normalizer, residual: str | None, residual_scale: float | None, label: str):
+    """A model and its normalization as a deployable policy; inside a residual if ``residual``."""
+    from agents.policy import LearnedPolicy
+    from agents.residual import ResidualPolicy, make_controller
+
+    policy = LearnedPolicy(model, normalizer, label=label)
+    if not residual:
+        return policy
+    controller = make_controller(residual, design_model())
+    return ResidualPolicy(policy, controller, scale=float(residual_scale), label=label)
+
+
+def design_model():
+    """The nominal design model classical controllers are built on (as in training)."""
+    from hfv_gym.vector_env import HFVVectorEnv
+
+    return HFVVectorEnv(num_envs=1, scenario="train").design_model()

@@ -1,0 +1,216 @@
+"""One training run, top to bottom: ``train(TrainConfig(...)) -> run_dir``.
+
+Re-running the same configuration continues from the run directory's last checkpoint (model,
+VecNormalize statistics, replay buffer), up to the new ``timesteps``. The run directory holds
+``config.json``, ``tb/`` (TensorBoard), ``checkpoints/``, ``best/`` (best model on the evaluation
+seeds, with its VecNormalize), ``final_model.zip`` (+ ``final_vecnormalize.pkl``),
+``eval_curve.csv`` and ``metadata.json`` (command, config, commit, timesteps, wall time, final
+held-out evaluation).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO, SAC, TD3
+from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import VecNormalize
+
+from agents.callbacks import Checkpoints, HeldOutEval, RunClock, SaveNormalizer, checkpoint_steps
+from agents.config import EVAL_SEED, FINAL_EVAL_SEED, ON_POLICY, TRAIN_SEED_BASE, TrainConfig
+from agents.envs import make_env
+from agents.hyperparams import default_file, load_hyperparams, make_action_noise
+from agents.provenance import commit
+from agents.registry import make_policy
+from hfv_gym.observation import OBSERVATION_LABELS
+from hfv_gym.scenarios import get_scenario
+
+#: Fields that may change between invocations of one run (resuming with more steps, say).
+RESUMABLE_CHANGES = ("timesteps", "progress_bar", "verbose", "eval_freq", "checkpoint_freq")
+#: Seed offset of each resume's training environments, far from every other seed in use.
+RESUME_SEED_STRIDE = 100_000_000
+
+
+def algo_class(algo: str):
+    if algo == "ppo_lstm":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
+    return {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
+
+
+def train(config: TrainConfig, command: str | None = None) -> Path:
+    """Train (or resume) the run of ``config``; returns its run directory."""
+    # Seeding first.
+    set_random_seed(config.seed)
+    torch.set_num_threads(config.torch_threads)
+    get_scenario(config.scenario), get_scenario(config.eval_scenario)  # fail early on a bad name
+
+    hp_file = config.hyperparams or default_file(config.algo, residual=config.residual is not None)
+    hp = load_hyperparams(hp_file)
+    n_envs = config.n_envs or hp.n_envs
+    total = config.timesteps or hp.n_timesteps
+    run_dir = Path(config.runs_dir) / config.name
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _check_same_run(run_dir / "config.json", config)
+    (run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+
+    env_args = dict(residual=config.residual, residual_scale=config.residual_scale)
+    train_seed = TRAIN_SEED_BASE + 1000 * config.seed
+    env = make_env(n_envs, config.scenario, seed=train_seed, **env_args)  # not yet normalized
+    eval_env = make_env(
+        config.eval_episodes,
+        config.eval_scenario,
+        normalize=hp.normalize,
+        eval_seeds=EVAL_SEED,
+        **env_args,
+    )
+
+    cls = algo_class(config.algo)
+    ckpt_dir = run_dir / "checkpoints"
+    done_steps = checkpoint_steps(ckpt_dir)
+    if done_steps:
+        last = done_steps[-1]
+        print(f"resuming {run_dir} from the checkpoint at {last} steps", flush=True)
+        if hp.normalize is not None:
+            env = VecNormalize.load(str(ckpt_dir / f"rl_model_vecnormalize_{last}_steps.pkl"), env)
+            env.training = True
+        model = cls.load(ckpt_dir / f"rl_model_{last}_steps.zip", env=env, device="cpu")
+        buffer = ckpt_dir / f"rl_model_replay_buffer_{last}_steps.pkl"
+        if config.algo not in ON_POLICY and buffer.exists():
+            model.load_replay_buffer(buffer)
+        model._last_obs = None  # the environments are fresh: reset them at the start of learn()
+        # New episode streams for the resumed part (the first ones are not replayed): the k-th
+        # resume seeds from train_seed + k * RESUME_SEED_STRIDE.
+        env.seed(train_seed + RunClock(run_dir / "clock.json").invocations * RESUME_SEED_STRIDE)
+    else:
+        if hp.normalize is not None:
+            env = VecNormalize(env, **hp.normalize)
+        kwargs = dict(hp.algo_kwargs)
+        if "action_noise" in kwargs:
+            kwargs["action_noise"] = make_action_noise(kwargs["action_noise"])
+        model = cls(
+            hp.policy,
+            env,
+            seed=config.seed,
+            device="cpu",
+            verbose=config.verbose,
+            tensorboard_log=str(run_dir / "tb"),
+            **kwargs,
+        )
+        env.seed(train_seed)  # the model's constructor seeded the envs with config.seed: undo
+
+    clock = RunClock(run_dir / "clock.json")
+    callbacks = [Checkpoints(max(config.checkpoint_freq // n_envs, 1), ckpt_dir, clock)]
+    if config.eval_freq > 0:
+        (run_dir / "best").mkdir(exist_ok=True)
+        callbacks.append(
+            HeldOutEval(
+                eval_env,
+                scenario=config.eval_scenario,
+                seeds=range(EVAL_SEED, EVAL_SEED + config.eval_episodes),
+                make_policy=lambda model, normalizer: make_policy(
+                    model, normalizer, config.residual, config.residual_scale, config.name
+                ),
+                curve_path=run_dir / "eval_curve.csv",
+                clock=clock,
+                n_eval_episodes=config.eval_episodes,
+                eval_freq=max(config.eval_freq // n_envs, 1),
+                best_model_save_path=str(run_dir / "best"),
+                log_path=str(run_dir / "best"),
+                deterministic=True,
+                verbose=config.verbose,
+                callback_on_new_best=SaveNormalizer(run_dir / "best" / "vecnormalize.pkl"),
+            )
+        )
+    remaining = total - model.num_timesteps
+    if remaining > 0:
+        model.learn(
+            remaining,
+            callback=CallbackList(callbacks),
+            tb_log_name="tb",
+            reset_num_timesteps=False,
+            progress_bar=config.progress_bar,
+        )
+    else:
+        print(f"{run_dir} already has {model.num_timesteps} >= {total} steps", flush=True)
+    model.save(run_dir / "final_model.zip")
+    if model.get_vec_normalize_env() is not None:
+        model.get_vec_normalize_env().save(str(run_dir / "final_vecnormalize.pkl"))
+    clock.save(model.num_timesteps)
+
+    metadata = _metadata(config, command, hp, n_envs, model, clock, run_dir)
+    (run_dir / "metadata.json").write_text(json.dumps(metadata, indent=2))
+    return run_dir
+
+
+def _check_same_run(path: Path, config: TrainConfig) -> None:
+    if not path.exists():
+        return
+    before = json.loads(path.read_text())
+    now = config.to_dict()
+    changed = [k for k in now if k not in RESUMABLE_CHANGES and before.get(k) != now[k]]
+    if changed:
+        diff = ", ".join(f"{k}: {before.get(k)!r} -> {now[k]!r}" for k in changed)
+        raise ValueError(
+            f"run directory {path.parent} holds a run with other settings ({diff}); "
+            "pass another --run-name or remove the directory"
+        )
+
+
+def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
+    """Everything needed to say what made the run, and how it did on held-out seeds."""
+    from agents.registry import load_run_policy
+
+    seeds = list(range(FINAL_EVAL_SEED, FINAL_EVAL_SEED + config.eval_episodes))
+    from agents.evaluate import evaluate
+
+    final_eval = {}
+    for which in ("best", "final"):
+        try:
+            policy = load_run_policy(run_dir, which, config)
+        except FileNotFoundError:
+            continue
+        result = evaluate(policy, config.eval_scenario, seeds)
+        final_eval[which] = result
+    return {
+        "command": command or " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:]),
+        "config": config.to_dict(),
+        "seed": config.seed,
+        "algo": config.algo,
+        "residual": config.residual,
+        "residual_scale": config.residual_scale if config.residual else None,
+        "commit": commit(),
+        "timesteps": int(model.num_timesteps),
+        "n_envs": n_envs,
+        "wall_seconds": round(clock.seconds(), 1),
+        "hyperparams_file": os.path.relpath(hp.source),
+        "hyperparams": hp.raw,
+        "normalize": hp.normalize,
+        "observation_labels": list(OBSERVATION_LABELS),
+        "observation_shape": list(model.observation_space.shape),
+        "train_seeds": f"{TRAIN_SEED_BASE + 1000 * config.seed} + i",
+        "eval_seeds_during_training": [EVAL_SEED, EVAL_SEED + config.eval_episodes - 1],
+        "final_evaluation": final_eval,
+        "versions": _versions(),
+    }
+
+
+def _versions() -> dict:
+    import gymnasium
+    import sb3_contrib
+    import stable_baselines3
+
+    return {
+        "stable_baselines3": stable_baselines3.__version__,
+        "sb3_contrib": sb3_contrib.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "numpy": np.__version__,
+    }

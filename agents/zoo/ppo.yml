@@ -1,0 +1,17 @@
+# rl-zoo3 hyperparameters for PPO on HFV-v0 (keyed by environment id, rl-zoo3's format).
+# Used by `hfv-train --algo ppo` and by `python -m rl_zoo3.train --algo ppo --conf-file agents/zoo/ppo.yml`.
+hfv_gym/HFV-v0:
+  n_envs: 16
+  n_timesteps: !!float 3e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
+  n_steps: 256
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"

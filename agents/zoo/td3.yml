@@ -1,0 +1,17 @@
+# rl-zoo3 hyperparameters for TD3 on HFV-v0 (same budget reasoning as sac.yml).
+hfv_gym/HFV-v0:
+  n_envs: 1
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  noise_type: 'normal'
+  noise_std: 0.1
+  learning_rate: !!float 1e-3
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 5000
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 8
+  gradient_steps: 4
+  policy_kwargs: "dict(net_arch=[64, 64])"

@@ -1,0 +1,292 @@
+"""``hfv-bench``: run the suite, measure speed, re-render a report.
+
+hfv-bench run --quick                      # every classical controller and shipped agent
+hfv-bench run --policies ndi-hybrid,repaired-hybrid-ndi --workers 2 --out results/mine
+hfv-bench perf --json perf.json            # the speed figures of every layer, one run
+hfv-bench report results/quick             # re-render report.md and figures, no re-run
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import importlib
+import importlib.metadata
+import inspect
+import json
+import os
+import platform
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from benchmarks import report
+from benchmarks.policies import check_names, make_policy, valid_names
+from benchmarks.runner import ResultStore, atomic_write_bytes, make_executor, make_units, run_units
+from benchmarks.suite import SWEEPS, get_suite
+from hfv_gym.core import design_model, make_config
+
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
+VERSIONED = (
+    "hfv-gym",
+    "numpy",
+    "scipy",
+    "gymnasium",
+    "torch",
+    "stable-baselines3",
+    "sb3-contrib",
+    "control",
+    "pandas",
+    "pyarrow",
+    "matplotlib",
+)
+
+
+def commit() -> str:
+    """``git rev-parse HEAD`` of the source tree, with ``-dirty`` if it has uncommitted changes."""
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain"], cwd=REPO, capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown (not a git checkout)"
+    return head + ("-dirty" if dirty else "")
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in VERSIONED:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def _list(text: str | None) -> list[str] | None:
+    return None if text is None else [s.strip() for s in text.split(",") if s.strip()]
+
+
+def _terminate_as_interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def cmd_run(args) -> int:
+    # a plain `kill` then stops the workers too, and the next run resumes (benchmarks.runner)
+    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    suite = get_suite("quick" if args.quick else args.suite)
+    if args.scenarios:
+        suite = suite.select(_list(args.scenarios))
+    policies = check_names(_list(args.policies)) if args.policies else valid_names()
+    if not policies:
+        raise ValueError(
+            "no policies to run: baselines.CONTROLLERS is empty and no agents are shipped"
+        )
+    for name in policies:  # fail fast, before any work: unknown names, agents for another space
+        make_policy(name, design_model(make_config(suite.scenarios[0].scenario)))
+    out = Path(args.out or f"results/{suite.name}")
+    out.mkdir(parents=True, exist_ok=True)
+    units = make_units(suite, policies)
+    print(
+        f"suite {suite.name}: {len(suite.scenarios)} scenarios x {len(policies)} policies = "
+        f"{len(units)} units -> {out}",
+        file=sys.stderr,
+    )
+    store = ResultStore(out)
+    reused = sum(store.check(u) == "ok" for u in units)
+    tic = time.perf_counter()
+    started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+    results = run_units(
+        units,
+        store,
+        make_executor(args.workers),
+        progress=not args.no_progress,
+        log=lambda m: print(m, file=sys.stderr),
+    )
+    wall = time.perf_counter() - tic
+    rows = [r for res in results for r in res.rows]
+    df = pd.DataFrame(rows, columns=["scenario", "policy", "seed", "channel", "metric", "value"])
+    df.to_parquet(out / "metrics.parquet", index=False)
+    df.to_csv(out / "metrics.csv", index=False)
+    report.save_traces(
+        out / "traces.npz",
+        {(scenario, r.unit.policy): trace for r in results for scenario, trace in r.traces.items()},
+    )
+    meta = {
+        "command": " ".join(["hfv-bench"] + sys.argv[1:]) if args.argv is None else args.argv,
+        "commit": commit(),
+        "suite": suite.name,
+        "config_hash": suite.config_hash(),
+        "source_fingerprint": units[0].code,
+        "policies": policies,
+        "scenarios": {
+            s.key: {"seeds": list(s.seeds), "description": s.scenario.description}
+            for s in suite.scenarios
+        },
+        "seeds_summary": ", ".join(
+            sorted({f"{s.seeds[0]}..{s.seeds[-1]} ({len(s.seeds)})" for s in suite.scenarios})
+        ),
+        "sweeps": [
+            {
+                "name": name,
+                "label": label,
+                "unit": unit,
+                "scenarios": [
+                    {"key": s.key, "value": s.value, "source": s.same_as or s.key}
+                    for s in suite.scenarios
+                    if s.sweep == name
+                ],
+            }
+            for name, (label, unit, _) in SWEEPS.items()
+            if any(s.sweep == name for s in suite.scenarios)
+        ],
+        "versions": versions(),
+        "workers": args.workers,
+        "started_utc": started,
+        "finished_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        "wall_seconds": wall,
+        "units_reused": reused,  # finished by an earlier, interrupted run of this folder
+        "unit_seconds": sum(r.seconds for r in results),
+        "env_steps": sum(r.steps for r in results),
+        "predict_seconds": {
+            p: sum(r.predict_seconds for r in results if r.unit.policy == p) for p in policies
+        },
+        "platform": platform.platform(),
+    }
+    atomic_write_bytes(out / "metadata.json", json.dumps(meta, indent=1).encode())
+    print_headline(out, *report.render(out, log=lambda m: print(m, file=sys.stderr)))
+    print(
+        f"\n{len(units)} units, {meta['env_steps']} env steps, wall {wall:.1f} s; "
+        f"report: {out / 'report.md'}"
+    )
+    return 0
+
+
+def print_headline(out: Path, summary, paired) -> None:
+    meta = json.loads((out / "metadata.json").read_text())
+    print(f"\ncommit {meta['commit']}; suite {meta['suite']}; command `{meta['command']}`\n")
+    print(report.headline_table(summary, paired))
+    print()
+    print(report.scenario_lines(summary))
+
+
+def cmd_report(args) -> int:
+    out = Path(args.folder or args.out or "results/quick")
+    drawn_by = " ".join(["hfv-bench"] + (args.argv_list or sys.argv[1:]))
+    tables = report.render(out, lambda m: print(m, file=sys.stderr), drawn_by, commit())
+    print_headline(out, *tables)
+    return 0
+
+
+PERF_SOURCES = (
+    ("benchmarks.perf", "env_figures"),  # the environment (issue 2)
+    ("baselines.perf", "controller_latency_figures"),  # controllers
+    ("agents.perf", "ppo_throughput_figures"),  # training
+    ("benchmarks.view", "logging_figures"),  # rerun logging
+)
+
+
+def cmd_perf(args) -> int:
+    from benchmarks.perf import format_table
+
+    records: list[dict] = []
+    skipped, failed = [], []
+    for module, function in PERF_SOURCES:
+        try:
+            fn = getattr(importlib.import_module(module), function)
+        except (ImportError, AttributeError) as err:
+            note = f"skipped {module}.{function}: not available ({type(err).__name__}: {err})"
+            print(note, file=sys.stderr)
+            skipped.append(note)
+            continue
+        takes_quick = "quick" in inspect.signature(fn).parameters
+        kwargs = {"quick": True} if args.quick and takes_quick else {}
+        print(f"measuring {module}.{function}({kwargs or ''}) ...", file=sys.stderr)
+        try:
+            records += fn(**kwargs)
+        except Exception as err:  # noqa: BLE001 - one failing layer must not hide the others
+            note = f"failed {module}.{function}: {type(err).__name__}: {err}"
+            print(note, file=sys.stderr)
+            failed.append(note)
+    print(format_table(records))
+    if args.json:
+        payload = {
+            "commit": commit(),
+            "command": " ".join(["hfv-bench"] + sys.argv[1:]),
+            "versions": versions(),
+            "platform": platform.platform(),
+            "cpu_count": os.cpu_count(),
+            "skipped": skipped,
+            "failed": failed,
+            "records": records,
+        }
+        atomic_write_bytes(Path(args.json), json.dumps(payload, indent=1).encode())
+        print(f"wrote {args.json}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="hfv-bench", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run the benchmark suite (resumes an interrupted run)")
+    run.add_argument(
+        "--quick", action="store_true", help="the quick suite (8 seeds, coarse sweeps)"
+    )
+    run.add_argument("--suite", default="full", help="suite name: full or quick (default full)")
+    run.add_argument(
+        "--policies",
+        help="comma-separated policy names (default: every classical "
+        "controller and every shipped agent)",
+    )
+    run.add_argument(
+        "--scenarios", help="comma-separated scenario keys of the suite (default: all)"
+    )
+    run.add_argument("--out", help="results folder (default results/<suite>)")
+    run.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
+                     help=f"local worker processes (default {DEFAULT_WORKERS}); results do not "
+                     "depend on it")  # fmt: skip
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run, argv=None)
+    perf = sub.add_parser(
+        "perf", help="speed figures of the environment, controllers, agents, logging"
+    )
+    perf.add_argument("--json", help="also write the records to this JSON file")
+    perf.add_argument("--quick", action="store_true", help="fewer steps per figure")
+    perf.set_defaults(func=cmd_perf)
+    rep = sub.add_parser("report", help="re-render report.md and figures from a results folder")
+    rep.add_argument("folder", nargs="?", help="results folder (default results/quick)")
+    rep.add_argument("--out", help="results folder (same as the positional argument)")
+    rep.set_defaults(func=cmd_report, argv_list=None)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if getattr(args, "workers", 1) < 1:
+        print(f"hfv-bench: error: --workers must be >= 1, got {args.workers}", file=sys.stderr)
+        return 2
+    if argv is not None and args.command == "run":
+        args.argv = " ".join(["hfv-bench"] + list(argv))
+    if argv is not None and args.command == "report":
+        args.argv_list = list(argv)
+    try:
+        return args.func(args)
+    except ValueError as err:
+        print(f"hfv-bench: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hfv-bench: interrupted; finished units are stored: rerun the same command to "
+              "resume", file=sys.stderr)  # fmt: skip
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

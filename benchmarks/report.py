@@ -1,0 +1,519 @@
+"""Tables, figures and ``report.md`` from a results folder, without re-running anything.
+
+A results folder (``hfv-bench run --out DIR``) holds ``metrics.parquet`` / ``metrics.csv`` (tidy:
+scenario, policy, seed, channel, metric, value), ``traces.npz`` (the first seed's time series of
+the traced scenarios), ``metadata.json`` (provenance and the suite's layout) and the per-unit
+store. :func:`render` writes ``summary.csv``, ``paired.csv``, ``report.md`` and ``figures/*.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from benchmarks.metrics import DEG, HIGHER_IS_BETTER
+from benchmarks.policies import REFERENCE_POLICY
+from benchmarks.stats import paired_difference, summarize
+
+HEADLINE_SCENARIO = "pitch-hybrid"
+
+#: Table 4 of the paper (IV-B, the conditions of paper-hybrid). None: "—" in the paper.
+PAPER_TABLE4 = {
+    "state-of-art scheme [26]": {
+        "t_s,max": None,
+        "t_s,min": 6.96,
+        "e_ss,max": math.inf,
+        "e_ss,min": 0.0003,
+        "O_v,max": None,
+        "O_v,min": 16.65,
+    },
+    "nominal VS-NDI": {
+        "t_s,max": 7.95,
+        "t_s,min": 5.01,
+        "e_ss,max": 2.6,
+        "e_ss,min": 0.0003,
+        "O_v,max": 30.39,
+        "O_v,min": 17.91,
+    },
+    "adaptive sliding-mode VS-NDI": {
+        "t_s,max": 5.28,
+        "t_s,min": 1.61,
+        "e_ss,max": 0.0004,
+        "e_ss,min": 0.0001,
+        "O_v,max": 7.50,
+        "O_v,min": 0.03,
+    },
+}
+#: Our controllers that implement the paper's columns (the [26] scheme is not implemented).
+TABLE4_POLICIES = {"nominal VS-NDI": "ndi-nominal", "adaptive sliding-mode VS-NDI": "ndi-hybrid"}
+TABLE4_ROWS = ("t_s,max", "t_s,min", "e_ss,max", "e_ss,min", "O_v,max", "O_v,min")
+
+
+# -- loading ---------------------------------------------------------------------------------
+
+
+def load_metrics(folder: Path) -> pd.DataFrame:
+    folder = Path(folder)
+    if (folder / "metrics.parquet").exists():
+        return pd.read_parquet(folder / "metrics.parquet")
+    if (folder / "metrics.csv").exists():
+        return pd.read_csv(folder / "metrics.csv")
+    raise ValueError(
+        f"{folder} holds no metrics.parquet or metrics.csv: "
+        f"run `hfv-bench run --out {folder}` first"
+    )
+
+
+def save_traces(path: Path, traces: dict[tuple[str, str], dict[str, np.ndarray]]) -> None:
+    arrays, index = {}, []
+    for n, ((scenario, policy), trace) in enumerate(sorted(traces.items())):
+        index.append(json.dumps([scenario, policy]))
+        for name, value in trace.items():
+            arrays[f"t{n}__{name}"] = value
+    arrays["index"] = np.array(index, dtype=str)
+    np.savez_compressed(path, **arrays)
+
+
+def load_traces(path: Path) -> dict[tuple[str, str], dict[str, np.ndarray]]:
+    if not Path(path).exists():
+        return {}
+    out: dict[tuple[str, str], dict[str, np.ndarray]] = {}
+    with np.load(path, allow_pickle=False) as z:
+        keys = [tuple(json.loads(s)) for s in z["index"]]
+        for n, key in enumerate(keys):
+            prefix = f"t{n}__"
+            out[key] = {k[len(prefix) :]: z[k] for k in z.files if k.startswith(prefix)}
+    return out
+
+
+# -- tables ----------------------------------------------------------------------------------
+
+
+def summary_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Per (scenario, policy, channel, metric): n, mean, median, IQM and their 95 % intervals."""
+    rows = []
+    for (scenario, policy, channel, metric), g in df.groupby(
+        ["scenario", "policy", "channel", "metric"], sort=False
+    ):
+        rows.append(
+            {
+                "scenario": scenario,
+                "policy": policy,
+                "channel": channel,
+                "metric": metric,
+                **summarize(g["value"].to_numpy()),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def paired_table(df: pd.DataFrame, reference: str = REFERENCE_POLICY) -> pd.DataFrame:
+    """Per (scenario, policy, channel, metric): paired ``policy - reference`` over shared seeds."""
+    if reference not in set(df["policy"]):
+        return pd.DataFrame()
+    wide = df.pivot_table(
+        index=["scenario", "channel", "metric", "seed"],
+        columns="policy",
+        values="value",
+        aggfunc="first",
+    )
+    rows = []
+    for (scenario, channel, metric), g in wide.groupby(level=[0, 1, 2], sort=False):
+        y = g[reference].to_numpy()
+        for policy in g.columns:
+            if policy == reference:
+                continue
+            x = g[policy].to_numpy()
+            if np.all(np.isnan(x)) or np.all(np.isnan(y)):
+                continue
+            s = paired_difference(x, y, lower_is_better=metric not in HIGHER_IS_BETTER)
+            rows.append(
+                {
+                    "scenario": scenario,
+                    "policy": policy,
+                    "reference": reference,
+                    "channel": channel,
+                    "metric": metric,
+                    **s,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def _cell(summary: pd.DataFrame, scenario, policy, channel, metric) -> pd.Series | None:
+    m = summary[
+        (summary.scenario == scenario)
+        & (summary.policy == policy)
+        & (summary.channel == channel)
+        & (summary.metric == metric)
+    ]
+    return None if m.empty else m.iloc[0]
+
+
+def fmt(v: float, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "n/a"
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return f"{v:.{digits}g}"
+
+
+def policy_order(summary: pd.DataFrame, scenario: str = HEADLINE_SCENARIO) -> list[str]:
+    """Policies by median theta IAE on ``scenario`` (best first), then any others."""
+    policies = list(dict.fromkeys(summary["policy"]))
+    s = summary[
+        (summary.scenario == scenario) & (summary.channel == "theta") & (summary.metric == "iae")
+    ]
+    key = dict(zip(s.policy, s["median"]))
+    return sorted(policies, key=lambda p: (key.get(p, math.inf), p))
+
+
+def headline_table(
+    summary: pd.DataFrame, paired: pd.DataFrame, scenario: str = HEADLINE_SCENARIO
+) -> str:
+    """The README's table: the headline scenario per policy, Markdown."""
+    lines = [
+        f"**{scenario}** (median over seeds; [95 % bootstrap CI]; paired differences against "
+        f"`{REFERENCE_POLICY}` on the same seeds)",
+        "",
+        "| policy | theta IAE (rad s) | overshoot (%) | settling 2 % (s) | settling 5 % (s) | "
+        "loss of control | dIAE vs repair (rad s) | P(improvement) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    if paired.empty:
+        lines.insert(1, f"(`{REFERENCE_POLICY}` was not run: no paired differences)")
+    for policy in policy_order(summary, scenario):
+        iae = _cell(summary, scenario, policy, "theta", "iae")
+        if iae is None:
+            continue
+        os_ = _cell(summary, scenario, policy, "theta", "overshoot")
+        s2 = _cell(summary, scenario, policy, "theta", "settling_time_2pct")
+        s5 = _cell(summary, scenario, policy, "theta", "settling_time_5pct")
+        loc = _cell(summary, scenario, policy, "episode", "loss_of_control")
+        d = None
+        if not paired.empty:
+            m = paired[
+                (paired.scenario == scenario)
+                & (paired.policy == policy)
+                & (paired.channel == "theta")
+                & (paired.metric == "iae")
+            ]
+            d = None if m.empty else m.iloc[0]
+        diff = (
+            "(reference)"
+            if policy == REFERENCE_POLICY
+            else (
+                "n/a"
+                if d is None
+                else f"{fmt(d['median'])} [{fmt(d['median_lo'])}, {fmt(d['median_hi'])}]"
+            )
+        )
+        p_imp = (
+            ""
+            if policy == REFERENCE_POLICY
+            else ("n/a" if d is None else f"{d['p_improvement']:.2f}")
+        )
+        lines.append(
+            f"| {policy} | {fmt(iae['median'])} "
+            f"[{fmt(iae['median_lo'])}, {fmt(iae['median_hi'])}] | "
+            f"{fmt(os_['median'])} | {fmt(s2['median'])} | {fmt(s5['median'])} | "
+            f"{loc['mean']:.0%} | {diff} | {p_imp} |"
+        )
+    return "\n".join(lines)
+
+
+def scenario_lines(summary: pd.DataFrame, skip: str = HEADLINE_SCENARIO) -> str:
+    """One line per other scenario: median theta IAE per policy (and loss-of-control rate)."""
+    policies = policy_order(summary)
+    scenarios = [s for s in dict.fromkeys(summary["scenario"]) if s != skip]
+    if not scenarios:
+        return "(no other scenario was run)"
+    lines = [
+        "Median theta IAE (rad s) per scenario; `(k/n lost)` where episodes lost control:",
+        "",
+        "| scenario | " + " | ".join(policies) + " |",
+        "|---" * (len(policies) + 1) + "|",
+    ]
+    for scenario in scenarios:
+        cells = []
+        for policy in policies:
+            iae = _cell(summary, scenario, policy, "theta", "iae")
+            loc = _cell(summary, scenario, policy, "episode", "loss_of_control")
+            if iae is None:
+                cells.append("")
+                continue
+            lost = int(round(loc["mean"] * loc["n"])) if loc is not None else 0
+            cells.append(fmt(iae["median"]) + (f" ({lost}/{loc['n']} lost)" if lost else ""))
+        lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def alias_note(meta: dict) -> str:
+    """Sweep points identical to the base scenario were not run twice: say which."""
+    same = [
+        f"`{s['key']}`"
+        for sweep in meta.get("sweeps", [])
+        for s in sweep["scenarios"]
+        if s.get("source", s["key"]) != s["key"]
+    ]
+    if not same:
+        return ""
+    return (
+        f"{', '.join(same)}: identical to `{HEADLINE_SCENARIO}`, so the envelopes use its results "
+        "at those points."
+    )
+
+
+def table4(df: pd.DataFrame, scenario: str = "paper-hybrid") -> dict[str, dict[str, float]]:
+    """The paper's Table 4 layout from our episodes: per policy, max and min over channels of the
+    per-channel median (over seeds) of settling time (2 % band, s), steady-state error (deg, or
+    deg/s for q) and overshoot (%). Channels without a step (q_c = 0) have no step metrics and do
+    not enter the max and min."""
+    out = {}
+    d = df[df.scenario == scenario]
+    names = {"t_s": "settling_time_2pct", "e_ss": "steady_state_error", "O_v": "overshoot"}
+    for policy, g in d.groupby("policy", sort=False):
+        row = {}
+        for short, metric in names.items():
+            per_channel = g[g.metric == metric].groupby("channel")["value"].median().dropna()
+            if short == "e_ss":
+                per_channel = per_channel / DEG
+            row[f"{short},max"] = float(per_channel.max()) if len(per_channel) else math.nan
+            row[f"{short},min"] = float(per_channel.min()) if len(per_channel) else math.nan
+        out[policy] = row
+    return out
+
+
+def table4_markdown(df: pd.DataFrame) -> str:
+    ours = table4(df)
+    cols = list(PAPER_TABLE4)
+    ours_cols = [p for p in ("ndi-nominal", "ndi-hybrid", REFERENCE_POLICY) if p in ours]
+    header = ["indicator"] + [f"paper: {c}" for c in cols] + [f"ours: {p}" for p in ours_cols]
+    lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    for r in TABLE4_ROWS:
+        cells = [r]
+        for c in cols:
+            v = PAPER_TABLE4[c][r]
+            cells.append(
+                "—"
+                if v is None
+                else ("∞" if math.isinf(v) else f"{v:g}" + (" %" if r.startswith("O") else ""))
+            )
+        for p in ours_cols:
+            v = ours[p][r]
+            cells.append(fmt(v, 3) + (" %" if r.startswith("O") and not math.isnan(v) else ""))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def key_metrics_table(summary: pd.DataFrame, scenario: str) -> str:
+    """All policies on one scenario: median [CI] of the main metrics of every tracked channel."""
+    s = summary[summary.scenario == scenario]
+    channels = [c for c in ("alpha", "q", "theta") if c in set(s.channel)]
+    columns = [
+        (c, m)
+        for c in channels
+        for m in ("iae", "overshoot", "settling_time_2pct", "steady_state_error")
+    ]
+    columns += [
+        ("elevator", "control_effort"),
+        ("elevator", "control_tv"),
+        ("elevator", "saturation_time"),
+        ("episode", "loss_of_control"),
+    ]
+    header = ["policy"] + [f"{c} {m}" for c, m in columns]
+    lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    for policy in policy_order(summary):
+        cells = [policy]
+        present = False
+        for c, m in columns:
+            x = _cell(summary, scenario, policy, c, m)
+            if x is None:
+                cells.append("")
+                continue
+            present = True
+            if m == "loss_of_control":
+                cells.append(f"{x['mean']:.0%}")
+            else:
+                cells.append(
+                    f"{fmt(x['median'])} [{fmt(x['median_lo'], 2)}, {fmt(x['median_hi'], 2)}]"
+                )
+        if present:
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def paired_markdown(paired: pd.DataFrame, scenario: str = HEADLINE_SCENARIO) -> str:
+    if paired.empty:
+        return f"(no paired comparison: `{REFERENCE_POLICY}` was not run)"
+    p = paired[paired.scenario == scenario]
+    metrics = [
+        ("theta", "iae"),
+        ("theta", "itae"),
+        ("theta", "overshoot"),
+        ("theta", "settling_time_2pct"),
+        ("theta", "steady_state_error"),
+        ("elevator", "control_effort"),
+        ("elevator", "control_tv"),
+    ]
+    header = ["policy"] + [f"{c} {m}" for c, m in metrics]
+    lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    for policy in dict.fromkeys(p.policy):
+        cells = [policy]
+        for c, m in metrics:
+            x = p[(p.policy == policy) & (p.channel == c) & (p.metric == m)]
+            if x.empty:
+                cells.append("")
+                continue
+            x = x.iloc[0]
+            cells.append(
+                f"{fmt(x['median'])} [{fmt(x['median_lo'], 2)}, {fmt(x['median_hi'], 2)}], "
+                f"P={x['p_improvement']:.2f}"
+            )
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+# -- the report ------------------------------------------------------------------------------
+
+WHY_TABLE4_DIFFERS = """\
+Our figures are not expected to match Table 4, and nothing was tuned toward it. The reasons are in
+`design/model.md`, section 4:
+
+- The paper's references (alpha_c = 4 deg, q_c = 0, theta_c = 3.27 deg) are jointly infeasible with
+  one elevator: any equilibrium has q = 0, which forces alpha = 0 (or an uncontrollable plant). One
+  elevator holds alpha or theta, not both; with alpha held, theta ramps. So the paper-* scenarios
+  report per-channel errors honestly: large theta errors, a theta step that never settles.
+- The paper inverts a 3x1 B; only the pseudo-inverse B+ makes sense, and its third entry is zero,
+  so the theta error never reaches the elevator: the literal nominal NDI is a pitch-rate damper.
+- P = diag(15, 2, 0) (eq 48) is not positive definite and eq 49 cannot hold; the adaptive laws use
+  a P from a Lyapunov equation instead (a named deviation in `baselines`).
+- Tables 1 (aerodynamic coefficients) and 3 (gains) are missing from the paper: our coefficients
+  (NASA winged-cone fits) and every gain are assumptions, so no number here can be the paper's.
+- The paper does not state its settling band, its steady-state window, its e_ss unit, over which
+  channels the max and min are taken, or the value of d_mu*; ours are stated in
+  `benchmarks/metrics.py` (2 % band, last 2 s, e_ss in deg, channels with a step) and
+  `hfv_gym/scenarios.py` (d_mu* = 1 deg). The scheme of [26] is not implemented.
+- Table 4 comes from one simulation; ours are medians over seeds of the eq-81 inertia draw.
+"""
+
+
+def render(
+    folder: Path, log=print, rendered_by: str | None = None, rendered_commit: str | None = None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Write summary.csv, paired.csv, figures/*.png and report.md for ``folder``; return the
+    summary and paired tables. ``rendered_by``: the command redrawing an existing run (``hfv-bench
+    report``), stated in the report and on every figure beside the command that made the data."""
+    from benchmarks import figures
+
+    folder = Path(folder)
+    df = load_metrics(folder)
+    meta = (
+        json.loads((folder / "metadata.json").read_text())
+        if (folder / "metadata.json").exists()
+        else {}
+    )
+    if rendered_by and rendered_by != meta.get("command"):
+        meta = dict(meta, rendered_by=rendered_by, rendered_commit=rendered_commit or "?")
+    summary = summary_table(df)
+    paired = paired_table(df)
+    summary.to_csv(folder / "summary.csv", index=False)
+    paired.to_csv(folder / "paired.csv", index=False)
+    traces = load_traces(folder / "traces.npz")
+    made = figures.make_all(folder / "figures", df, traces, meta)
+    text = report_markdown(df, summary, paired, meta, made)
+    (folder / "report.md").write_text(text)
+    log(f"wrote {folder / 'report.md'} and {len(made)} figures in {folder / 'figures'}")
+    return summary, paired
+
+
+def provenance_lines(meta: dict) -> list[str]:
+    if not meta:
+        return ["(no metadata.json: provenance unknown)"]
+    return [
+        f"- command: `{meta.get('command', '?')}`",
+        f"- suite: `{meta.get('suite', '?')}`, config hash `{meta.get('config_hash', '?')[:16]}`",
+        f"- commit: `{meta.get('commit', '?')}`",
+        f"- seeds: {meta.get('seeds_summary', '?')}",
+        f"- policies: {', '.join(meta.get('policies', []))}",
+        f"- wall time of the units (report excluded): {meta.get('wall_seconds', math.nan):.1f} s "
+        f"with {meta.get('workers', '?')} worker(s); finished {meta.get('finished_utc', '?')}"
+        + (
+            f" ({meta['units_reused']} units reused from an interrupted run)"
+            if meta.get("units_reused")
+            else ""
+        ),  # fmt: skip
+        "- versions: " + ", ".join(f"{k} {v}" for k, v in meta.get("versions", {}).items()),
+    ] + (
+        [f"- redrawn from the stored results by `{meta['rendered_by']}` at commit "
+         f"`{meta['rendered_commit']}`"]
+        if meta.get("rendered_by") else []
+    )  # fmt: skip
+
+
+def report_markdown(df, summary, paired, meta, figures_made: dict[str, str]) -> str:
+    scenarios = list(dict.fromkeys(df["scenario"]))
+    parts = [
+        "# hfv-gym benchmark report",
+        "",
+        *provenance_lines(meta),
+        "",
+        "Every policy met the same seeds, so the same inertia, d_mu*, disturbance, noise and "
+        "command draws (common random numbers). Metric definitions (bands, windows, units) are "
+        "in `benchmarks/metrics.py`; statistics in `benchmarks/stats.py`. Per-episode values "
+        "are in `metrics.parquet` / `metrics.csv`, summaries in `summary.csv`, paired "
+        "differences in `paired.csv`.",
+        "",
+        "## Headline",
+        "",
+        headline_table(summary, paired),
+        "",
+        scenario_lines(summary),
+        "",
+        alias_note(meta),
+        "",
+        f"## Paired differences against `{REFERENCE_POLICY}` on {HEADLINE_SCENARIO}",
+        "",
+        "Median of `policy - reference` over the shared seeds [95 % CI]; P = P(improvement) "
+        "(rliable's definition, P(X < Y) for a cost). SI units (rad, rad s, rad^2 s).",
+        "",
+        paired_markdown(paired),
+        "",
+        "## The paper's Table 4 beside our measurements (paper-hybrid)",
+        "",
+        "Ours: per-channel medians over seeds, then max and min over the channels with a step "
+        "(alpha and theta; q_c = 0 has none). t_s: 2 % band, s; e_ss: mean |e| over the last "
+        "2 s, deg; O_v: %. `ndi-nominal` and `ndi-hybrid` implement the paper's two columns as "
+        f"literally as its equations allow; `{REFERENCE_POLICY}` is our repair.",
+        "",
+        table4_markdown(df),
+        "",
+        "Per channel (the table below for paper-hybrid has them all): with one elevator no "
+        "controller holds both alpha_c = 4 deg and theta_c = 3.27 deg, so e_ss,max is alpha's "
+        "error of about 4 deg for every controller and t_s,max is alpha's, which never settles; "
+        "t_s,min and e_ss,min are theta's, the channel the repair and the textbook controllers "
+        "hold, and O_v,min is alpha's 0 % (alpha never passes 4 deg).",
+        "",
+        "### Why they differ",
+        "",
+        WHY_TABLE4_DIFFERS,
+    ]
+    if figures_made:
+        parts += ["## Figures", ""]
+        for name, caption in figures_made.items():
+            parts += [f"![{caption}](figures/{name})", "", f"*{caption}*", ""]
+    parts += ["## All scenarios", ""]
+    for scenario in scenarios:
+        parts += [
+            f"### {scenario}",
+            "",
+            "Median [95 % CI] over seeds; SI units.",
+            "",
+            key_metrics_table(summary, scenario),
+            "",
+        ]
+    return "\n".join(parts)

@@ -1,0 +1,439 @@
+"""Units of work, the pure unit runner, pluggable executors and the resumable results store.
+
+A :class:`Unit` is one policy on one or more (scenario, seed chunk) cells. :func:`run_unit` is a
+pure function of it: it builds the policy on the scenario's design model, runs the cells through
+:func:`benchmarks.rollout.rollout_batch` and returns the tidy metric rows (and, for traced cells,
+the first seed's time series). Nothing else is shared, so any executor can run units anywhere:
+:class:`SerialExecutor`, :class:`ProcessExecutor` (local processes), or a Ray executor (issue 7)
+with the same ``imap(fn, items)`` method.
+
+:class:`ResultStore` persists each unit's result as ``units/<unit id>.npz``, written atomically
+(a temporary file, then ``os.replace``), and records its sha256 in ``manifest.json`` (also
+replaced atomically). On a rerun a unit whose file is present and matches its checksum is
+skipped; a missing, unlisted, unreadable or mismatching file is reported and recomputed, never
+used. A unit's definition includes a fingerprint of the source code and the shipped agents
+(:func:`source_fingerprint`), so after an edit nothing is resumed from results of other code.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import io
+import json
+import math
+import multiprocessing
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.metrics import trajectory_rows
+from benchmarks.policies import make_policy
+from benchmarks.rollout import rollout_batch
+from benchmarks.suite import Suite
+from hfv_gym.core import design_model, make_config
+from hfv_gym.scenarios import Scenario
+
+TRACE_DIAGNOSTICS = ("disturbance_estimate",)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One (scenario, seed chunk) of a unit."""
+
+    scenario: Scenario
+    seeds: tuple[int, ...]
+    trace: bool = False  # keep the first seed's time series (only the chunk that holds it)
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One policy on one or more (scenario, seed chunk) cells: the atom of work, picklable.
+
+    The cells of a unit run in lockstep (:func:`benchmarks.rollout.rollout_batch`): one
+    ``predict`` call per step for all of them, which is what makes the quick suite quick. A
+    unit of one cell is the plain (scenario, policy, seed chunk).
+    """
+
+    policy: str
+    cells: tuple[Cell, ...]
+    code: str = ""  # fingerprint of the source and shipped agents (source_fingerprint())
+
+    @property
+    def spec_hash(self) -> str:
+        return hashlib.sha256(repr(self).encode()).hexdigest()
+
+    @property
+    def id(self) -> str:
+        first = self.cells[0]
+        name = first.scenario.name.replace("/", "__").replace("=", "-")
+        more = f"+{len(self.cells) - 1}" if len(self.cells) > 1 else ""
+        policy = os.path.basename(self.policy).replace("/", "_")
+        return f"{policy}.{name}{more}.s{first.seeds[0]}-{first.seeds[-1]}.{self.spec_hash[:10]}"
+
+
+@dataclass
+class UnitResult:
+    unit: Unit
+    rows: list[tuple]  # (scenario, policy, seed, channel, metric, value)
+    traces: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)  # scenario -> series
+    seconds: float = 0.0  # wall time of the unit
+    predict_seconds: float = 0.0  # of which in policy.predict
+    steps: int = 0  # environment steps (all seeds)
+
+
+PACKAGES = ("hfv_gym", "baselines", "agents", "benchmarks")
+
+
+@functools.lru_cache(maxsize=1)
+def source_fingerprint() -> str:
+    """sha256 over the Python sources of the four packages and the shipped agents' files.
+
+    It is part of every unit's definition, so a results folder never mixes units computed by
+    different code: after an edit, a rerun recomputes instead of resuming.
+    """
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent.parent
+    for package in PACKAGES:
+        folder = root / package
+        files = sorted(folder.rglob("*.py"))
+        if package == "agents":
+            files += sorted(p for p in (folder / "trained").rglob("*") if p.is_file())
+        for path in files:
+            if "__pycache__" in path.parts:
+                continue
+            h.update(str(path.relative_to(root)).encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def make_units(suite: Suite, policies: Iterable[str]) -> list[Unit]:
+    """The suite's work for ``policies`` in a fixed order: per policy and seed chunk, the
+    scenarios in groups of ``suite.scenarios_per_unit``. Scenarios that duplicate another
+    (``same_as``) are not run again."""
+    records = [r for r in suite.scenarios if r.same_as is None]
+    units = []
+    for policy in policies:
+        for g in range(0, len(records), suite.scenarios_per_unit):
+            group = records[g : g + suite.scenarios_per_unit]
+            n_chunks = max(math.ceil(len(r.seeds) / suite.chunk_size) for r in group)
+            for j in range(n_chunks):
+                cells = tuple(
+                    Cell(
+                        r.scenario,
+                        tuple(r.seeds[j * suite.chunk_size : (j + 1) * suite.chunk_size]),
+                        r.trace and j == 0,
+                    )
+                    for r in group
+                    if j * suite.chunk_size < len(r.seeds)
+                )
+                units.append(Unit(policy, cells, source_fingerprint()))
+    return units
+
+
+def run_unit(unit: Unit) -> UnitResult:
+    """Run ``unit`` and return its metric rows: a pure function of the unit."""
+    tic = time.perf_counter()
+    policy = make_policy(unit.policy, design_model(make_config(unit.cells[0].scenario)))
+    if "torch" in sys.modules:  # a learned policy: one thread, the CPU is shared
+        sys.modules["torch"].set_num_threads(1)
+    trajectories = rollout_batch(
+        policy, [(c.scenario, c.seeds) for c in unit.cells], policy_name=unit.policy
+    )
+    rows, traces, steps, predict = [], {}, 0, 0.0
+    for cell, trajectory in zip(unit.cells, trajectories):
+        rows += trajectory_rows(trajectory)
+        if cell.trace:
+            traces[cell.scenario.name] = _trace(trajectory)
+        steps += int(trajectory.alive[1:].sum())
+        predict += trajectory.predict_seconds
+    return UnitResult(unit, rows, traces, time.perf_counter() - tic, predict, steps)
+
+
+def evaluate(policy, scenario, seeds, policy_name: str | None = None):
+    """Tidy metrics (a pandas DataFrame) of any policy object on ``scenario`` for ``seeds``.
+
+    For a policy that has no name to look up, e.g. a stable-baselines3 model in memory::
+
+        df = evaluate(PPO.load("model.zip"), "pitch-hybrid", range(8), policy_name="my-ppo")
+    """
+    import pandas as pd
+
+    trajectory = rollout_batch(policy, [(scenario, seeds)], policy_name=policy_name)[0]
+    columns = ["scenario", "policy", "seed", "channel", "metric", "value"]
+    return pd.DataFrame(trajectory_rows(trajectory), columns=columns)
+
+
+def _trace(traj) -> dict[str, np.ndarray]:
+    n = int(traj.alive[:, 0].sum())
+    out = {
+        "t": traj.t[:n],
+        "state": traj.state[:n, 0],
+        "reference": traj.reference[:n, 0],
+        "elevator": traj.elevator[:n, 0],
+        "dS": traj.dS[:n, 0],
+        "disturbance": traj.disturbance[:n, 0],
+        "seed": np.array(int(traj.seeds[0])),
+    }
+    for name in TRACE_DIAGNOSTICS:
+        if name in traj.diagnostics:
+            out[f"diag_{name}"] = np.asarray(traj.diagnostics[name][:n, 0], dtype=float)
+    return out
+
+
+# -- executors -------------------------------------------------------------------------------
+
+
+class SerialExecutor:
+    """Runs items one after another in this process."""
+
+    def imap(self, fn: Callable, items: list) -> Iterator:
+        for item in items:
+            yield fn(item)
+
+
+class ProcessExecutor:
+    """Runs items on ``workers`` local processes; yields results as they complete.
+
+    Workers come from a fork server, not from forking this process: a process that has loaded
+    torch (an agent, checked before the run) deadlocks its forked children in torch's thread
+    pool, and a forked child would also inherit the command's signal handlers.
+    """
+
+    def __init__(self, workers: int) -> None:
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.workers = workers
+
+    def imap(self, fn: Callable, items: list) -> Iterator:
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["benchmarks.runner"])  # numpy, scipy, hfv_gym: no torch
+        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+        futures = [pool.submit(fn, item) for item in items]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        except BaseException:
+            # interrupted (or a unit failed): stop the workers now rather than let them finish
+            # units nobody will store; what was stored stays, and a rerun resumes from it
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.kill()  # a worker blocked in native code would ignore SIGTERM
+            raise
+        pool.shutdown(wait=True)
+
+
+def make_executor(workers: int):
+    return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
+
+
+# -- the results store -----------------------------------------------------------------------
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+class ResultStore:
+    """Unit results under ``root/units`` with their checksums in ``root/manifest.json``."""
+
+    def __init__(self, root: str | os.PathLike) -> None:
+        self.root = Path(root)
+        self.units_dir = self.root / "units"
+        self.manifest_path = self.root / "manifest.json"
+        self.manifest: dict[str, dict] = {}
+        if self.manifest_path.exists():
+            try:
+                self.manifest = json.loads(self.manifest_path.read_text())["units"]
+            except (ValueError, KeyError, TypeError) as err:
+                print(
+                    f"warning: {self.manifest_path} is unreadable ({err}); every unit will be "
+                    "recomputed",
+                    file=sys.stderr,
+                )
+                self.manifest = {}
+
+    @contextlib.contextmanager
+    def lock(self):
+        """Hold ``root/.lock`` while writing: two runs into one folder would race on the
+        manifest. A lock left by a process that no longer exists is taken over."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        path = self.root / ".lock"
+        for _ in range(2):
+            try:
+                fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                try:
+                    pid = int(path.read_text().strip() or 0)
+                except (OSError, ValueError):
+                    pid = 0
+                if pid and _alive(pid):
+                    raise ValueError(
+                        f"another hfv-bench run (pid {pid}) is writing to {self.root}; wait for it "
+                        f"or choose another --out"
+                    ) from None
+                path.unlink(missing_ok=True)  # stale: its process is gone
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(str(os.getpid()))
+            break
+        else:
+            raise ValueError(f"could not take the lock {path}")
+        try:
+            yield
+        finally:
+            path.unlink(missing_ok=True)
+
+    def path(self, unit: Unit) -> Path:
+        return self.units_dir / f"{unit.id}.npz"
+
+    def check(self, unit: Unit) -> str:
+        """``"ok"``, ``"missing"`` or ``"damaged: <reason>"`` for ``unit``'s stored result."""
+        path = self.path(unit)
+        entry = self.manifest.get(unit.id)
+        if not path.exists():
+            return "missing"
+        if entry is None:
+            return "damaged: not in the manifest (interrupted while writing?)"
+        if entry.get("spec_hash") != unit.spec_hash:
+            return "damaged: written for a different unit definition"
+        digest = sha256_file(path)
+        if digest != entry.get("sha256"):
+            recorded = str(entry.get("sha256", ""))[:12]
+            return f"damaged: checksum {digest[:12]} does not match the manifest's {recorded}"
+        try:
+            self.load(unit)
+        except Exception as err:  # noqa: BLE001 - any failure to read means "do not use"
+            return f"damaged: unreadable ({type(err).__name__}: {err})"
+        return "ok"
+
+    def save(self, result: UnitResult) -> None:
+        unit = result.unit
+        rows = result.rows
+        arrays = {
+            "scenario": np.array([r[0] for r in rows], dtype=str),
+            "policy": np.array([r[1] for r in rows], dtype=str),
+            "seed": np.array([r[2] for r in rows], dtype=np.int64),
+            "channel": np.array([r[3] for r in rows], dtype=str),
+            "metric": np.array([r[4] for r in rows], dtype=str),
+            "value": np.array([r[5] for r in rows], dtype=float),
+            "timing": np.array([result.seconds, result.predict_seconds, result.steps], dtype=float),
+        }
+        names = sorted(result.traces)
+        arrays["trace_index"] = np.array(names, dtype=str)
+        for j, scenario in enumerate(names):
+            arrays.update({f"trace{j}__{k}": v for k, v in result.traces[scenario].items()})
+        buffer = io.BytesIO()
+        np.savez(buffer, **arrays)
+        data = buffer.getvalue()
+        atomic_write_bytes(self.path(unit), data)
+        self.manifest[unit.id] = {
+            "sha256": hashlib.sha256(data).hexdigest(),
+            "spec_hash": unit.spec_hash,
+            "policy": unit.policy,
+            "cells": [[c.scenario.name, c.seeds[0], c.seeds[-1], len(c.seeds)] for c in unit.cells],
+            "seconds": result.seconds,
+        }
+        atomic_write_bytes(
+            self.manifest_path,
+            json.dumps({"units": self.manifest}, indent=1, sort_keys=True).encode(),
+        )
+
+    def load(self, unit: Unit) -> UnitResult:
+        with np.load(self.path(unit), allow_pickle=False) as z:
+            cols = [z[k] for k in ("scenario", "policy", "seed", "channel", "metric", "value")]
+            rows = [
+                (str(a), str(b), int(c), str(d), str(e), float(f))
+                for a, b, c, d, e, f in zip(*cols)
+            ]
+            traces = {}
+            for j, scenario in enumerate(z["trace_index"]):
+                prefix = f"trace{j}__"
+                traces[str(scenario)] = {
+                    k[len(prefix) :]: z[k] for k in z.files if k.startswith(prefix)
+                }
+            seconds, predict, steps = z["timing"]
+        if len(rows) == 0:
+            raise ValueError("no metric rows")
+        return UnitResult(unit, rows, traces, float(seconds), float(predict), int(steps))
+
+
+def run_units(
+    units: list[Unit], store: ResultStore, executor=None, progress: bool = True, log=print
+) -> list[UnitResult]:
+    """Run what is not already stored (checksum-verified), store it, return all results in order."""
+    executor = executor or SerialExecutor()
+    with store.lock():
+        return _run_units(units, store, executor, progress, log)
+
+
+def _run_units(units, store, executor, progress, log) -> list[UnitResult]:
+    todo = []
+    for unit in units:
+        status = store.check(unit)
+        if status == "ok":
+            continue
+        if status != "missing":
+            log(f"{store.path(unit).name}: {status}; recomputing")
+        todo.append(unit)
+    done = len(units) - len(todo)
+    if done:
+        log(f"resuming: {done} of {len(units)} units already done and verified")
+    bar = _progress(len(todo), progress)
+    for result in executor.imap(run_unit, todo):
+        store.save(result)
+        bar.update(1)
+        bar.set_postfix_str(result.unit.policy, refresh=False)
+    bar.close()
+    return [store.load(unit) for unit in units]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _progress(total: int, enabled: bool):
+    from tqdm.auto import tqdm
+
+    return tqdm(
+        total=total,
+        desc="units",
+        unit="unit",
+        disable=not enabled or total == 0,
+        file=sys.stderr,
+        dynamic_ncols=True,
+    )

@@ -1,0 +1,154 @@
+"""The benchmark suite as data: frozen records of what is run, on which seeds.
+
+A :class:`Suite` is a list of :class:`SuiteScenario` records (a scenario, possibly a swept
+variant of one) and the seeds every policy meets on it. Two suites:
+
+- ``full``: 50 seeds per scenario, fine sweeps.
+- ``quick``: 8 seeds, coarse sweeps; under two minutes on two cores with every classical
+  controller and every shipped agent (``hfv-bench run --quick``).
+
+Both hold the paper's scenarios (``paper-nominal``, ``paper-hybrid``), the feasible pitch tasks
+(``pitch-nominal``, ``pitch-hybrid``), robustness sweeps on ``pitch-hybrid`` and the held-out set
+(``heldout``, on seeds of its own). The sweeps change one condition of ``pitch-hybrid`` at a time:
+
+- ``inertia``: a fixed relative inertia offset (``inertia_offset``, with ``inertia_spread = 0``),
+  -40 % to +40 %;
+- ``disturbance``: the eq-82 amplitude from 0 to 3 x 0.07;
+- ``noise``: the sensor-noise standard deviation from 0 through the paper's 1e-4 level to 1e-2,
+  past the level where rankings change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from dataclasses import dataclass
+
+from hfv_gym.scenarios import SCENARIOS, Range, Scenario
+
+BASE_SCENARIOS = ("paper-nominal", "paper-hybrid", "pitch-nominal", "pitch-hybrid")
+SWEEP_BASE = "pitch-hybrid"
+HELDOUT_SEED_BASE = 1_000_000  # held-out episodes never share a seed with the others
+
+#: sweep name -> (label of the swept value, unit, function (Scenario, value) -> Scenario)
+SWEEPS = {
+    "inertia": (
+        "inertia offset",
+        "1",
+        lambda s, v: dataclasses.replace(s, inertia_offset=v, inertia_spread=0.0),
+    ),
+    "disturbance": (
+        "disturbance amplitude",
+        "rad/s",
+        lambda s, v: dataclasses.replace(s, disturbance_amplitude=Range.fixed(v)),
+    ),
+    "noise": (
+        "sensor noise std",
+        "SI",
+        lambda s, v: dataclasses.replace(s, sensor_noise=Range.fixed(v)),
+    ),
+}
+
+
+@dataclass(frozen=True)
+class SuiteScenario:
+    """One scenario of a suite: a name for the tables and the Scenario record itself."""
+
+    key: str  # e.g. "pitch-hybrid" or "pitch-hybrid/noise=0.001"
+    scenario: Scenario  # its ``name`` equals ``key``
+    seeds: tuple[int, ...]
+    sweep: str | None = None  # name in SWEEPS, or None
+    value: float | None = None  # swept value
+    trace: bool = False  # keep the first seed's time series for the figures
+    same_as: str | None = None  # key of an identical scenario of the suite, whose results it shares
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    scenarios: tuple[SuiteScenario, ...]
+    chunk_size: int  # seeds per unit of work
+    scenarios_per_unit: int  # scenarios run in lockstep by one unit (one predict call per step)
+
+    def get(self, key: str) -> SuiteScenario:
+        for s in self.scenarios:
+            if s.key == key:
+                return s
+        raise ValueError(f"unknown scenario {key!r}; valid scenarios: {self.keys()}")
+
+    def keys(self) -> list[str]:
+        return [s.key for s in self.scenarios]
+
+    def select(self, keys) -> Suite:
+        """The suite restricted to ``keys`` (ValueError naming an unknown one), with the
+        scenarios they share results with."""
+        chosen = [self.get(k) for k in keys]
+        chosen += [self.get(s.same_as) for s in chosen if s.same_as and s.same_as not in keys]
+        chosen = tuple(dict.fromkeys(chosen))
+        return dataclasses.replace(self, scenarios=chosen)
+
+    def config_hash(self) -> str:
+        """sha256 of the suite's full definition (scenarios, seeds, chunking)."""
+        return hashlib.sha256(repr(self).encode()).hexdigest()
+
+
+def sweep_scenario(sweep: str, value: float, seeds: tuple[int, ...]) -> SuiteScenario:
+    """``pitch-hybrid`` with one condition set to ``value``; ``same_as`` it if nothing changed."""
+    if sweep not in SWEEPS:
+        raise ValueError(f"unknown sweep {sweep!r}; valid sweeps: {sorted(SWEEPS)}")
+    base = SCENARIOS[SWEEP_BASE]
+    key = f"{SWEEP_BASE}/{sweep}={value:g}"
+    changed = SWEEPS[sweep][2](base, value)
+    same_as = SWEEP_BASE if changed == base else None
+    scenario = dataclasses.replace(
+        changed, name=key, description=f"{SWEEP_BASE} with {SWEEPS[sweep][0]} = {value:g}"
+    )
+    return SuiteScenario(key, scenario, seeds, sweep, float(value), same_as=same_as)
+
+
+def make_suite(
+    name: str,
+    n_seeds: int,
+    sweep_values: dict[str, tuple[float, ...]],
+    chunk_size: int,
+    scenarios_per_unit: int,
+) -> Suite:
+    seeds = tuple(range(n_seeds))
+    records = [SuiteScenario(k, SCENARIOS[k], seeds, trace=True) for k in BASE_SCENARIOS]
+    for sweep, values in sweep_values.items():
+        records += [sweep_scenario(sweep, v, seeds) for v in values]
+    heldout = tuple(HELDOUT_SEED_BASE + s for s in seeds)
+    records.append(SuiteScenario("heldout", SCENARIOS["heldout"], heldout, trace=True))
+    return Suite(name, tuple(records), chunk_size, scenarios_per_unit)
+
+
+SUITES: dict[str, Suite] = {
+    "quick": make_suite(
+        "quick",
+        8,
+        {
+            "inertia": (-0.4, -0.2, 0.0, 0.2, 0.4),
+            "disturbance": (0.0, 0.07, 0.21),
+            "noise": (0.0, 1e-4, 1e-3, 3e-3),
+        },
+        chunk_size=8,
+        scenarios_per_unit=100,  # all in one lockstep batch per policy
+    ),
+    "full": make_suite(
+        "full",
+        50,
+        {
+            "inertia": (-0.4, -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3, 0.4),
+            "disturbance": (0.0, 0.035, 0.07, 0.105, 0.14, 0.175, 0.21),
+            "noise": (0.0, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2),
+        },
+        chunk_size=25,
+        scenarios_per_unit=8,
+    ),
+}
+
+
+def get_suite(name: str) -> Suite:
+    if name not in SUITES:
+        raise ValueError(f"unknown suite {name!r}; valid suites: {sorted(SUITES)}")
+    return SUITES[name]

@@ -1,0 +1,124 @@
+"""Saved agents: loading by name or folder gives the trained actions; bad input fails clearly."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from agents_support import small_config
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecNormalize
+
+import agents
+from agents.envs import make_env
+from agents.registry import load_agent
+from agents.ship import ship
+from agents.train import train
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def shipped(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("registry")
+    run_dir = train(small_config(tmp, "ppo"))
+    return run_dir, ship(run_dir, "tiny-ppo", which="final", dest=tmp / "trained")
+
+
+def _observations(n=8, steps=50):
+    from conftest import stabilising_action
+
+    from hfv_gym.vector_env import HFVVectorEnv
+
+    venv = HFVVectorEnv(num_envs=n, scenario="pitch-hybrid")
+    obs, _ = venv.reset(seed=0)
+    seen = [obs]
+    for _ in range(steps):
+        obs, *_ = venv.step(stabilising_action(obs))
+        seen.append(obs)
+    return np.concatenate(seen)
+
+
+def test_saved_and_loaded_actions_are_identical(shipped):
+    run_dir, folder = shipped
+    obs = _observations()
+    # The trained model with its normalization as stable-baselines3 itself restores them.
+    model = PPO.load(run_dir / "final_model.zip", device="cpu")
+    vn = VecNormalize.load(str(run_dir / "final_vecnormalize.pkl"), make_env(1, "train"))
+    expected, _ = model.predict(vn.normalize_obs(obs), deterministic=True)
+    loaded = load_agent(folder)
+    actions, _ = loaded.predict(obs, deterministic=True)
+    assert np.array_equal(actions, expected)
+    again, _ = load_agent(folder).predict(obs, deterministic=True)
+    assert np.array_equal(again, actions)
+    # Normalization matters: without it the actions differ.
+    raw, _ = model.predict(obs, deterministic=True)
+    assert not np.array_equal(raw, actions)
+
+
+def test_shipped_metadata_says_how_it_was_made(shipped):
+    _, folder = shipped
+    meta = json.loads((folder / "metadata.json").read_text())
+    for key in (
+        "command",
+        "config",
+        "seed",
+        "commit",
+        "timesteps",
+        "wall_seconds",
+        "heldout_evaluation",
+    ):
+        assert key in meta
+    assert meta["heldout_evaluation"]["scenario"] == "pitch-hybrid"
+
+
+def test_unknown_name_lists_the_valid_names():
+    with pytest.raises(ValueError, match=r"unknown agent 'no-such-agent'.*shipped agents: \["):
+        agents.load_agent("no-such-agent")
+
+
+def test_damaged_model_file_fails_clearly(shipped, tmp_path):
+    _, folder = shipped
+    broken = tmp_path / "broken"
+    shutil.copytree(folder, broken)
+    (broken / "model.zip").write_bytes(b"not a zip file at all")
+    with pytest.raises(ValueError, match="not a readable stable-baselines3 ppo model"):
+        load_agent(broken)
+    truncated = tmp_path / "truncated"
+    shutil.copytree(folder, truncated)
+    data = (folder / "model.zip").read_bytes()
+    (truncated / "model.zip").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="not a readable"):
+        load_agent(truncated)
+
+
+def test_agent_for_another_observation_space_is_refused(shipped, tmp_path):
+    _, folder = shipped
+    relabelled = tmp_path / "relabelled"
+    shutil.copytree(folder, relabelled)
+    meta = json.loads((relabelled / "metadata.json").read_text())
+    meta["observation_labels"] = meta["observation_labels"][:-1]
+    (relabelled / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="another observation space"):
+        load_agent(relabelled)
+    # A model whose network takes another shape (Pendulum's 3 entries), whatever the metadata says.
+    other = tmp_path / "pendulum"
+    other.mkdir()
+    PPO("MlpPolicy", "Pendulum-v1", n_steps=64, device="cpu").save(other / "model.zip")
+    meta["observation_labels"] = json.loads((folder / "metadata.json").read_text())[
+        "observation_labels"
+    ]
+    (other / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"another observation space: shape \(3,\)"):
+        load_agent(other)
+
+
+def test_shipped_agents_load_and_fly():
+    """Every agent shipped in the repo loads by name and keeps pitch-hybrid episodes alive."""
+    from agents.evaluate import evaluate
+
+    names = agents.list_agents()
+    for name in names:
+        result = evaluate(agents.load_agent(name), "pitch-hybrid", seeds=[30_000, 30_001])
+        assert result["n_terminated"] == 0, name
+        assert result["theta_iae_median"] < 0.05, name

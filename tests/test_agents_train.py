@@ -1,0 +1,92 @@
+"""Smoke runs of every algorithm through train(), and resuming an interrupted run."""
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+from agents_support import IntegralStandIn, small_config
+
+import agents.envs
+import agents.residual
+from agents.train import train
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "ppo_lstm"])
+def test_smoke_each_algorithm(tmp_path, algo):
+    run_dir = train(small_config(tmp_path, algo, eval_freq=128))
+    meta = json.loads((run_dir / "metadata.json").read_text())
+    assert meta["algo"] == algo and meta["timesteps"] >= 256
+    assert meta["commit"] and meta["wall_seconds"] > 0
+    best = meta["final_evaluation"]["best"]
+    assert best["n_episodes"] == 2 and best["seeds"] == [20_000, 20_001]
+    assert np.isfinite(best["theta_iae_median"]) and best["theta_iae_median"] > 0
+    assert (run_dir / "best" / "best_model.zip").exists()
+    assert (run_dir / "best" / "vecnormalize.pkl").exists()
+    assert (run_dir / "eval_curve.csv").read_text().count("\n") >= 2  # header + evaluations
+    assert any((run_dir / "tb").glob("**/events.out.tfevents.*"))
+
+
+@pytest.mark.parametrize("controller", ["integral-stand-in", "repaired-hybrid-ndi"])
+def test_smoke_residual(tmp_path, monkeypatch, controller):
+    if controller == "integral-stand-in":
+        monkeypatch.setattr(agents.envs, "make_controller", lambda name, design: IntegralStandIn())
+        monkeypatch.setattr(
+            agents.residual, "make_controller", lambda name, design: IntegralStandIn()
+        )
+    # The evaluations (2000-step episodes) dominate the time: one run evaluates during training.
+    eval_freq = 128 if controller == "integral-stand-in" else 0
+    run_dir = train(small_config(tmp_path, "ppo", residual=controller, eval_freq=eval_freq))
+    meta = json.loads((run_dir / "metadata.json").read_text())
+    assert meta["residual"] == controller and meta["residual_scale"] == 0.2
+    assert run_dir.name == f"ppo-residual-{controller}_train_s0"
+    # The residual around a stabilising controller keeps the step episodes alive.
+    assert meta["final_evaluation"]["final"]["n_terminated"] == 0
+    if eval_freq:
+        assert meta["final_evaluation"]["best"]["n_terminated"] == 0
+
+
+def _checkpoint(run_dir, kind, steps):
+    with open(run_dir / "checkpoints" / f"rl_model_{kind}{steps}_steps.pkl", "rb") as f:
+        return pickle.load(f)
+
+
+def test_interrupted_sac_run_resumes_from_its_checkpoint(tmp_path, capsys):
+    # Two checkpoints' worth (128 and 256 steps), then the same command with more steps.
+    config = small_config(tmp_path, "sac", n_envs=1, timesteps=256)
+    run_dir = train(config)
+    # stable-baselines3 checkpoints in on_step, before that step's transition enters the buffer.
+    assert _checkpoint(run_dir, "replay_buffer_", 256).pos == 255
+    capsys.readouterr()
+    config.timesteps = 384
+    train(config)
+    assert "from the checkpoint at 256 steps" in capsys.readouterr().out
+    meta = json.loads((run_dir / "metadata.json").read_text())
+    assert meta["timesteps"] == 384
+    # Restored, not restarted: the buffer and the normalization statistics hold all the steps.
+    assert _checkpoint(run_dir, "replay_buffer_", 384).pos == 255 + 127  # a restart: 127
+    stats = _checkpoint(run_dir, "vecnormalize_", 384)
+    assert stats.obs_rms.count > 384  # a restart would have seen only the last 128 steps
+    assert not (run_dir / "checkpoints" / "rl_model_128_steps.zip").exists()  # keeps the last 2
+
+
+def test_resume_loads_the_checkpointed_model(tmp_path):
+    from stable_baselines3 import PPO
+
+    config = small_config(tmp_path, "ppo")
+    run_dir = train(config)
+    ckpt = PPO.load(run_dir / "checkpoints" / "rl_model_256_steps.zip", device="cpu")
+    train(config)  # nothing left to learn: the final model is the checkpoint
+    final = PPO.load(run_dir / "final_model.zip", device="cpu")
+    for a, b in zip(ckpt.policy.parameters(), final.policy.parameters()):
+        assert np.array_equal(a.detach().numpy(), b.detach().numpy())
+
+
+def test_resume_refuses_other_settings(tmp_path):
+    config = small_config(tmp_path, "ppo")
+    train(config)
+    config.residual_scale = 0.5
+    with pytest.raises(ValueError, match="residual_scale"):
+        train(config)

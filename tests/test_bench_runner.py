@@ -1,0 +1,175 @@
+"""The suite as data, the unit runner, executors, and resuming with checksums."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from benchmarks.runner import (
+    ProcessExecutor,
+    ResultStore,
+    SerialExecutor,
+    make_units,
+    run_unit,
+    run_units,
+)
+from benchmarks.suite import SUITES, Suite, SuiteScenario, get_suite, sweep_scenario
+from hfv_gym.scenarios import SCENARIOS
+
+POLICIES = ["repaired-hybrid-ndi", "pid-cascade"]
+
+
+def short(name, base, duration=1.5):
+    return dataclasses.replace(SCENARIOS[base], name=name, duration=duration)
+
+
+def tiny_suite(scenarios_per_unit=1):
+    records = (
+        SuiteScenario("a", short("a", "pitch-hybrid"), (0, 1, 2), trace=True),
+        SuiteScenario("b", short("b", "paper-hybrid"), (5, 6, 7)),
+    )
+    return Suite("tiny", records, chunk_size=2, scenarios_per_unit=scenarios_per_unit)
+
+
+class CountingExecutor(SerialExecutor):
+    def __init__(self):
+        self.ran = []
+
+    def imap(self, fn, items):
+        self.ran += [u.id for u in items]
+        return super().imap(fn, items)
+
+
+def test_the_suites_hold_the_issue_scenarios_and_sweeps():
+    quick, full = get_suite("quick"), get_suite("full")
+    for suite in (quick, full):
+        keys = suite.keys()
+        assert {"paper-nominal", "paper-hybrid", "pitch-nominal", "pitch-hybrid", "heldout"} <= set(
+            keys
+        )
+        sweeps = {s.sweep for s in suite.scenarios if s.sweep}
+        assert sweeps == {"inertia", "disturbance", "noise"}
+        inertia = [s.value for s in suite.scenarios if s.sweep == "inertia"]
+        assert min(inertia) == -0.4 and max(inertia) == 0.4
+        assert all(s.scenario.inertia_spread == 0 for s in suite.scenarios if s.sweep == "inertia")
+        assert max(s.value for s in suite.scenarios if s.sweep == "disturbance") == pytest.approx(
+            3 * 0.07
+        )
+        held = suite.get("heldout").seeds
+        assert not set(held) & set(suite.get("pitch-hybrid").seeds)
+    assert len(quick.get("pitch-hybrid").seeds) == 8 and len(full.get("pitch-hybrid").seeds) == 50
+    with pytest.raises(ValueError, match="unknown scenario 'nope'.*pitch-hybrid"):
+        quick.select(["nope"])
+    with pytest.raises(ValueError, match="valid suites"):
+        get_suite("huge")
+
+
+def test_a_sweep_point_equal_to_the_base_shares_its_results():
+    assert sweep_scenario("noise", 0.0, (0,)).same_as == "pitch-hybrid"
+    assert sweep_scenario("disturbance", 0.07, (0,)).same_as == "pitch-hybrid"
+    assert sweep_scenario("noise", 1e-3, (0,)).same_as is None
+    assert sweep_scenario("inertia", 0.0, (0,)).same_as is None  # spread 0 differs from the base
+    quick = SUITES["quick"]
+    assert all(u.cells[0].scenario.name != "pitch-hybrid/noise=0" for u in make_units(quick, ["x"]))
+
+
+def test_units_cover_every_seed_once_and_config_hash_tracks_the_definition():
+    suite = tiny_suite()
+    units = make_units(suite, POLICIES)
+    cells = [(u.policy, c.scenario.name, s) for u in units for c in u.cells for s in c.seeds]
+    assert len(cells) == len(set(cells)) == 2 * 2 * 3
+    grouped = make_units(tiny_suite(scenarios_per_unit=2), POLICIES)
+    assert len(grouped) == 2 * 2 and all(len(u.cells) == 2 for u in grouped)
+    changed = dataclasses.replace(suite, chunk_size=3)
+    assert changed.config_hash() != suite.config_hash() == tiny_suite().config_hash()
+
+
+def rows_of(results):
+    """All rows, sorted, with NaN made comparable (NaN != NaN would fail any equality)."""
+    return sorted(r[:5] + ("nan" if r[5] != r[5] else r[5],) for res in results for r in res.rows)
+
+
+@pytest.mark.slow
+def test_workers_give_the_same_results_as_one_process(tmp_path):
+    units = make_units(tiny_suite(), POLICIES)
+    one = run_units(units, ResultStore(tmp_path / "one"), SerialExecutor(), progress=False)
+    two = run_units(units, ResultStore(tmp_path / "two"), ProcessExecutor(2), progress=False)
+    assert rows_of(one) == rows_of(two)
+    assert [r.unit.id for r in one] == [
+        r.unit.id for r in two
+    ]  # same order, whatever finished first
+    traced = [r for r in one if r.traces]
+    assert traced and all(set(r.traces) == {"a"} for r in traced)
+    np.testing.assert_array_equal(
+        traced[0].traces["a"]["state"], [r for r in two if r.traces][0].traces["a"]["state"]
+    )
+
+
+def test_resume_skips_done_units_and_recomputes_damaged_ones(tmp_path):
+    units = make_units(tiny_suite(scenarios_per_unit=2), POLICIES)
+    store = ResultStore(tmp_path)
+    first = CountingExecutor()
+    run_units(units[:2], store, first, progress=False)  # an interrupted run
+    assert len(first.ran) == 2
+    logs, again = [], CountingExecutor()
+    results = run_units(units, ResultStore(tmp_path), again, progress=False, log=logs.append)
+    assert again.ran == [u.id for u in units[2:]]
+    assert any("2 of 4 units already done" in m for m in logs)
+    reference = rows_of(results)
+
+    # damage one file: flip bytes in the middle
+    victim = ResultStore(tmp_path).path(units[1])
+    data = bytearray(victim.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    victim.write_bytes(bytes(data))
+    logs, third = [], CountingExecutor()
+    results = run_units(units, ResultStore(tmp_path), third, progress=False, log=logs.append)
+    assert third.ran == [units[1].id]
+    assert any(victim.name in m and "checksum" in m and "recomputing" in m for m in logs)
+    assert rows_of(results) == reference
+
+    # an unreadable file whose checksum was (wrongly) recorded is still refused
+    store = ResultStore(tmp_path)
+    victim.write_bytes(b"garbage")
+    manifest = json.loads(store.manifest_path.read_text())
+    import hashlib
+
+    manifest["units"][units[1].id]["sha256"] = hashlib.sha256(b"garbage").hexdigest()
+    store.manifest_path.write_text(json.dumps(manifest))
+    assert ResultStore(tmp_path).check(units[1]).startswith("damaged: unreadable")
+
+    # a file missing from the manifest (killed between the two writes) is recomputed
+    del manifest["units"][units[1].id]
+    store.manifest_path.write_text(json.dumps(manifest))
+    assert "not in the manifest" in ResultStore(tmp_path).check(units[1])
+    fourth = CountingExecutor()
+    assert (
+        rows_of(run_units(units, ResultStore(tmp_path), fourth, progress=False, log=lambda m: None))
+        == reference
+    )
+    assert fourth.ran == [units[1].id]
+
+
+def test_run_unit_is_pure_and_returns_tidy_rows():
+    unit = make_units(tiny_suite(), ["pid-cascade"])[0]
+    a, b = run_unit(unit), run_unit(unit)
+    assert a.rows == b.rows
+    scenario, policy, seed, channel, metric, value = a.rows[0]
+    assert (scenario, policy) == ("a", "pid-cascade") and seed in (0, 1)
+    assert {r[3] for r in a.rows} == {"theta", "elevator", "episode"}
+
+
+def test_two_runs_cannot_write_one_folder_but_a_stale_lock_is_taken_over(tmp_path):
+    import os
+    import subprocess
+
+    units = make_units(tiny_suite(scenarios_per_unit=2), ["pid-cascade"])[:1]
+    (tmp_path / ".lock").write_text(str(os.getpid()))  # a live process holds it
+    with pytest.raises(ValueError, match="another hfv-bench run"):
+        run_units(units, ResultStore(tmp_path), SerialExecutor(), progress=False)
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    (tmp_path / ".lock").write_text(str(gone.pid))  # its process has exited
+    assert run_units(units, ResultStore(tmp_path), SerialExecutor(), progress=False)
+    assert not (tmp_path / ".lock").exists()
