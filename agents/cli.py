@@ -2,7 +2,7 @@
 subcommand: ``hfv-train ship <run_dir> <name>`` copies a finished run into ``agents/trained``.
 
 The first word routes: a word of :data:`SUBCOMMANDS` goes to its handler with the remaining
-arguments (issue 7 adds ``sweep`` here); anything else is the options of one training run, which
+arguments (``ship``, ``sweep``); anything else is the options of one training run, which
 map one to one onto the fields of :class:`agents.config.TrainConfig`.
 """
 
@@ -24,7 +24,13 @@ def _ship(argv: list[str]) -> int:
 
 
 #: First positional word -> handler of the remaining arguments.
-SUBCOMMANDS: dict[str, Callable[[list[str]], int]] = {"ship": _ship}
+def _sweep(argv: list[str]) -> int:
+    from agents.sweep import sweep_main
+
+    return sweep_main(argv)
+
+
+SUBCOMMANDS: dict[str, Callable[[list[str]], int]] = {"ship": _ship, "sweep": _sweep}
 
 
 def train_parser() -> argparse.ArgumentParser:

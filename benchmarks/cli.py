@@ -2,6 +2,7 @@
 
 hfv-bench run --quick                      # every classical controller and shipped agent
 hfv-bench run --policies ndi-hybrid,repaired-hybrid-ndi --workers 2 --out results/mine
+hfv-bench run --ray local                  # the same units as Ray tasks (issue 7)
 hfv-bench perf --json perf.json            # the speed figures of every layer, one run
 hfv-bench report results/quick             # re-render report.md and figures, no re-run
 """
@@ -104,10 +105,16 @@ def cmd_run(args) -> int:
     reused = sum(store.check(u) == "ok" for u in units)
     tic = time.perf_counter()
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+    if args.ray:  # issue 7: the same units as Ray tasks (benchmarks.ray_executor)
+        from benchmarks.ray_executor import make_executor as ray_executor
+
+        executor = ray_executor(args.workers, args.ray)
+    else:
+        executor = make_executor(args.workers)
     results = run_units(
         units,
         store,
-        make_executor(args.workers),
+        executor,
         progress=not args.no_progress,
         log=lambda m: print(m, file=sys.stderr),
     )
@@ -150,6 +157,7 @@ def cmd_run(args) -> int:
         ],
         "versions": versions(),
         "workers": args.workers,
+        "executor": f"ray at {args.ray}" if args.ray else f"{args.workers} local process(es)",
         "started_utc": started,
         "finished_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         "wall_seconds": wall,
@@ -254,6 +262,8 @@ def parser() -> argparse.ArgumentParser:
                      help=f"local worker processes (default {DEFAULT_WORKERS}); results do not "
                      "depend on it")  # fmt: skip
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--ray", metavar="ADDRESS", help="run the units as Ray tasks at ADDRESS "
+                     "('local' for a local Ray instance) instead of local processes")  # fmt: skip
     run.set_defaults(func=cmd_run, argv=None)
     perf = sub.add_parser(
         "perf", help="speed figures of the environment, controllers, agents, logging"

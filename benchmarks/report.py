@@ -455,6 +455,26 @@ def provenance_lines(meta: dict) -> list[str]:
     )  # fmt: skip
 
 
+def training_seed_section(df: pd.DataFrame) -> list[str]:
+    """Two-level intervals for agents trained with several seeds (``<stem>_s<seed>``, issue 7)."""
+    from benchmarks import seed_stats
+
+    groups = seed_stats.by_training_seed(df, HEADLINE_SCENARIO, "theta", "iae")
+    if not groups:
+        return []
+    return [
+        f"## Learned agents across training seeds ({HEADLINE_SCENARIO})",
+        "",
+        "The spread between training seeds is part of the result: per recipe, the IQM of the "
+        "per-seed medians with a 95 % bootstrap interval across training seeds, beside the "
+        "pooled episodes with an interval across episodes stratified by seed "
+        "(`benchmarks/seed_stats.py`, rliable's runs-by-tasks layout).",
+        "",
+        seed_stats.markdown(seed_stats.two_level_intervals(groups)),
+        "",
+    ]
+
+
 def report_markdown(df, summary, paired, meta, figures_made: dict[str, str]) -> str:
     scenarios = list(dict.fromkeys(df["scenario"]))
     parts = [
@@ -483,6 +503,7 @@ def report_markdown(df, summary, paired, meta, figures_made: dict[str, str]) -> 
         "",
         paired_markdown(paired),
         "",
+        *training_seed_section(df),
         "## The paper's Table 4 beside our measurements (paper-hybrid)",
         "",
         "Ours: per-channel medians over seeds, then max and min over the channels with a step "
