@@ -109,7 +109,7 @@ def _hfv_pole_placement():
 
 def _best_pair(n: int, scenario: str, repeats: int, quick: bool, measure) -> tuple[float, float]:
     """Best of ``repeats`` alternating rounds for our vector env and CartPole's, ``N = n``."""
-    steps = max(50, (50_000 if quick else 400_000) // n)
+    steps = max(100 if quick else 300, (50_000 if quick else 400_000) // n)
     flying = measure is _vector_flying_steps_per_second
     ours_args = (_hfv_pole_placement(),) if flying else ()
     anchor_args = (_cartpole_balance,) if flying else ()

@@ -172,6 +172,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._E = self._table.empty(N)
         self._next_E = self._table.empty(N)
         self._next_ready = np.zeros(N, dtype=bool)
+        self._consumed = np.zeros(N, dtype=bool)  # autoreset since the last prefetch
         self._Phi = self._E[self._table.PHI].reshape(5, 6, N)  # a view: columns follow resets
         # Feature-major arrays; arrays handed out in info are replaced, never written in place.
         self._z = np.zeros((5, N))
@@ -245,32 +246,47 @@ class HFVVectorEnv(gym.vector.VectorEnv):
                 )
         everyone = np.arange(N)
         self._next_ready[:] = False
+        self._consumed[:] = False
         if forced is not None:
             validate_draws(self.config, forced)
             self._next_E[:, everyone] = self._table.build(self.config, forced)
             self._next_ready[:] = True
+        self._seeded_once = False  # a full reset builds only the current episodes
         self._reset_envs(everyone)
+        self._seeded_once = True
         self._autoreset = np.zeros(N, dtype=bool)
         return self._observe(), self._info()
 
+    def _columns(self, idx: np.ndarray, episodes: np.ndarray) -> np.ndarray:
+        """Episode-table columns of episode ``episodes[j]`` of sub-environment ``idx[j]``."""
+        scenario = self.config.scenario
+        draws = scenario.sample_batch(uniforms(self._keys[idx], episodes, scenario.n_uniforms))
+        validate_draws(self.config, draws)
+        return self._table.build(self.config, draws)
+
     def _prefetch(self, idx: np.ndarray, ahead: int) -> None:
         """Build the episode ``episodes + ahead`` of sub-environments ``idx`` into ``_next_E``."""
-        scenario = self.config.scenario
-        U = uniforms(self._keys[idx], self._episodes[idx] + ahead, scenario.n_uniforms)
-        draws = scenario.sample_batch(U)
-        validate_draws(self.config, draws)
-        self._next_E[:, idx] = self._table.build(self.config, draws)
+        self._next_E[:, idx] = self._columns(idx, self._episodes[idx] + ahead)
         self._next_ready[idx] = True
 
     def _reset_envs(self, idx: np.ndarray) -> None:
         """Start the next episode of sub-environments ``idx`` (its draw: ``_episodes[idx]``)."""
         cfg, T = self.config, self._table
         missing = idx[~self._next_ready[idx]]
+        after = None
         if len(missing):
-            self._prefetch(missing, ahead=0)
+            # Build this episode and, in the same batch, the one after it.
+            both = np.concatenate([missing, missing])
+            episodes = np.concatenate([self._episodes[missing], self._episodes[missing] + 1])
+            columns = self._columns(both, episodes)
+            self._next_E[:, missing] = columns[:, : len(missing)]
+            after = columns[:, len(missing) :]
         E = self._E
         E[:, idx] = self._next_E[:, idx]
         self._next_ready[idx] = False
+        if after is not None and self._seeded_once:
+            self._next_E[:, missing] = after
+            self._next_ready[missing] = True
         z = self._z.copy()
         z[:, idx] = E[T.Z0][:, idx]
         self._z = z
@@ -323,8 +339,15 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         if any_reset:
             self._episodes[just_reset] += 1
             self._reset_envs(np.flatnonzero(just_reset))
-        if (~self._next_ready).sum() >= self._refill_batch:
-            self._prefetch(np.flatnonzero(~self._next_ready), ahead=1)
+        if any_reset:
+            # Prefetch only for sub-environments that do reset, in batches: long episodes never
+            # pay for it, crashing ones share one batched build per refill_batch resets.
+            self._consumed |= just_reset
+            if self._consumed.sum() >= self._refill_batch:
+                todo = np.flatnonzero(self._consumed & ~self._next_ready)
+                self._consumed[:] = False
+                if len(todo):
+                    self._prefetch(todo, ahead=1)
         obs = self._observe()
         a_applied = u * (1.0 / cfg.elevator_limit)
         err = np.abs(self._e)
