@@ -13,23 +13,13 @@ import time
 
 import numpy as np
 
+from hfv_gym.perf_record import perf_record
+
 N_ENVS = 8
 #: The PPO settings of both sides: one rollout of 1024 steps per environment, 4 epochs.
 PPO_SETTINGS = dict(
     n_steps=1024, batch_size=1024, n_epochs=4, policy_kwargs=dict(net_arch=[64, 64])
 )
-
-
-def _record(figure, unit, ours, anchor_name, anchor, goal) -> dict:
-    return {
-        "figure": figure,
-        "unit": unit,
-        "ours": float(ours),
-        "anchor_name": anchor_name,
-        "anchor": float(anchor),
-        "ratio": float(ours) / float(anchor) if anchor else float("nan"),
-        "goal": goal,
-    }
 
 
 def _ppo_steps_per_second(make_venv, steps: int, warmup: int) -> float:
@@ -68,7 +58,7 @@ def ppo_throughput_figures(
             ours.append(_ppo_steps_per_second(ours_make, steps, warmup=n * 1024))
             anchor.append(_ppo_steps_per_second(anchor_make, steps, warmup=n * 1024))
         records.append(
-            _record(
+            perf_record(
                 f"PPO training, {n} envs (HFVSB3VecEnv, train scenario)",
                 "steps/s",
                 np.max(ours),

@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import hfv_gym
+from hfv_gym.perf_record import perf_record
 
 SINGLE_TARGET_US = 50.0
 BATCHED_TARGET_US = 5.0
@@ -40,15 +41,7 @@ def _time_per_call(fn, calls: int, repeats: int) -> float:
 
 
 def _record(figure: str, unit: str, ours: float, target: float) -> dict:
-    return {
-        "figure": figure,
-        "unit": unit,
-        "ours": ours,
-        "anchor_name": "target",
-        "anchor": target,
-        "ratio": ours / target,
-        "goal": "<= 1.0",
-    }
+    return perf_record(figure, unit, ours, "target", target, "<= 1.0")
 
 
 def controller_latency_figures(

@@ -18,20 +18,19 @@ import json
 import os
 import platform
 import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pandas as pd
 
+from agents import provenance
 from benchmarks import report
 from benchmarks.policies import check_names, make_policy, valid_names
 from benchmarks.runner import ResultStore, atomic_write_bytes, make_executor, make_units, run_units
 from benchmarks.suite import SWEEPS, get_suite
 from hfv_gym.core import design_model, make_config
 
-REPO = Path(__file__).resolve().parent.parent
 DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
 VERSIONED = (
     "hfv-gym",
@@ -48,18 +47,7 @@ VERSIONED = (
 )
 
 
-def commit() -> str:
-    """``git rev-parse HEAD`` of the source tree, with ``-dirty`` if it has uncommitted changes."""
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain"], cwd=REPO, capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown (not a git checkout)"
-    return head + ("-dirty" if dirty else "")
+commit = provenance.commit  # one definition: agents.provenance
 
 
 def versions() -> dict[str, str]:

@@ -22,22 +22,12 @@ import gymnasium as gym
 import numpy as np
 
 import hfv_gym
+from hfv_gym.perf_record import perf_record
 
 Record = dict
 
 
-def record(
-    figure: str, unit: str, ours: float, anchor_name: str, anchor: float, goal: str
-) -> Record:
-    return {
-        "figure": figure,
-        "unit": unit,
-        "ours": float(ours),
-        "anchor_name": anchor_name,
-        "anchor": float(anchor),
-        "ratio": float(ours) / float(anchor) if anchor else float("nan"),
-        "goal": goal,
-    }
+record = perf_record  # the shared format (hfv_gym.perf_record), under its old name
 
 
 def _single_step_us(make: Callable[[], gym.Env], n_steps: int) -> float:

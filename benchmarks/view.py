@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -42,6 +41,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from agents import provenance
 from benchmarks.rollout import Trajectory, rollout
 from hfv_gym.core import design_model, make_config
 from hfv_gym.params import PRESETS, VehicleParams
@@ -52,7 +52,6 @@ APP_ID = "hfv_gym"
 TIMELINE = "t"
 CHANNELS = ("alpha", "q", "theta")
 DEFAULT_POLICIES = ("repaired-hybrid-ndi", "lqr-integral", "ndi-nominal", "ndi-hybrid")
-REPO = Path(__file__).resolve().parent.parent
 
 _STATE_UNITS = ("deg", "deg/s", "deg")
 _DISTURBANCE_UNITS = ("deg/s", "deg/s^2", "deg/s")
@@ -471,18 +470,7 @@ def make_blueprint(trajectories: list[Trajectory]) -> rrb.Blueprint:
 # -- provenance ---------------------------------------------------------------------------------
 
 
-def commit() -> str:
-    """``git rev-parse HEAD`` of the source tree, with ``-dirty`` if it has uncommitted changes."""
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain"], cwd=REPO, capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown (not a git checkout)"
-    return head + ("-dirty" if dirty else "")
+commit = provenance.commit  # one definition: agents.provenance
 
 
 def _provenance(trajectories, episode: int, command: str | None) -> str:
