@@ -55,6 +55,7 @@ from pathlib import Path
 
 import yaml
 
+from agents.atomic import atomic_write as _atomic_write
 from agents.config import ALGOS, TrainConfig
 
 MAX_ATTEMPTS = 3
@@ -708,21 +709,7 @@ def _write_probe(runs_dir: Path) -> Path:
 # -- small file helpers ------------------------------------------------------------------------
 
 
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` all at once: a temporary file beside it, then os.replace."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+atomic_write = _atomic_write  # agents.atomic, shared with the benchmark's result store
 
 
 def _read_json(path: Path) -> dict | None:
