@@ -21,13 +21,18 @@ from __future__ import annotations
 
 import math
 import re
-import warnings
 
 import numpy as np
 import pandas as pd
-from scipy import stats as sps
 
-from benchmarks.stats import BOOTSTRAP_SEED, CONFIDENCE, N_RESAMPLES, bootstrap_ci, iqm
+from benchmarks.stats import (
+    BOOTSTRAP_SEED,
+    CONFIDENCE,
+    N_RESAMPLES,
+    bootstrap_ci,
+    iqm,
+    percentile_interval,
+)
 
 #: ``<stem>_s<seed>``: the run (and shipped agent) names of :mod:`agents.sweep`.
 SEED_NAME = re.compile(r"^(?P<stem>.+)_s(?P<seed>\d+)$")
@@ -106,19 +111,7 @@ def _stratified_ci(samples, confidence, n_resamples, seed) -> tuple[float, float
     def pooled_iqm(*xs, axis=-1):
         return iqm(np.concatenate(xs, axis=axis), axis=axis)
 
-    with warnings.catch_warnings(), np.errstate(invalid="ignore"):
-        warnings.simplefilter("ignore")
-        res = sps.bootstrap(
-            tuple(samples),
-            pooled_iqm,
-            confidence_level=confidence,
-            n_resamples=n_resamples,
-            method="percentile",
-            vectorized=True,
-            axis=-1,
-            rng=np.random.default_rng(seed),
-        )
-    return (float(res.confidence_interval.low), float(res.confidence_interval.high))
+    return percentile_interval(tuple(samples), pooled_iqm, confidence, n_resamples, seed)
 
 
 def by_training_seed(

@@ -55,10 +55,17 @@ def bootstrap_ci(
     if x.size == 1 or np.all(x == x[0]):
         v = float(statistic(x))
         return (v, v)
+    return percentile_interval((x,), statistic, confidence, n_resamples, seed)
+
+
+def percentile_interval(
+    samples: tuple, statistic, confidence: float, n_resamples: int, seed: int
+) -> tuple[float, float]:
+    """``scipy.stats.bootstrap`` percentile interval; several samples are resampled apart."""
     with warnings.catch_warnings(), np.errstate(invalid="ignore"):
         warnings.simplefilter("ignore")
         res = sps.bootstrap(
-            (x,),
+            tuple(samples),
             statistic,
             confidence_level=confidence,
             n_resamples=n_resamples,
