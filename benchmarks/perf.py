@@ -3,7 +3,9 @@
 Two protocols for the vector environment: random actions (the usual throughput measure; both
 environments crash and autoreset every few dozen steps, so the cost of starting an episode, an
 exact matrix exponential per episode here, weighs heavily) and a stabilising feedback that keeps
-episodes long (the policy is not timed), which measures the stepping itself.
+episodes long (the policy is not timed), which measures the stepping itself. With random
+actions the vector environment is timed on both backends of :mod:`hfv_gym.backend`: the default
+(numba's compiled step when installed) is judged against the goal, the numpy one is reported.
 
 Every figure is a record ``{"figure", "unit", "ours", "anchor_name", "anchor", "ratio", "goal"}``
 with ``ratio = ours / anchor``. Our environment and its anchor are timed alternately in the same
@@ -22,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import hfv_gym
+from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.perf_record import perf_record
 
 Record = dict
@@ -97,7 +100,9 @@ def _hfv_pole_placement():
     return policy
 
 
-def _best_pair(n: int, scenario: str, repeats: int, quick: bool, measure) -> tuple[float, float]:
+def _best_pair(
+    n: int, scenario: str, repeats: int, quick: bool, measure, backend: str = "auto"
+) -> tuple[float, float]:
     """Best of ``repeats`` alternating rounds for our vector env and CartPole's, ``N = n``."""
     steps = max(100 if quick else 300, (50_000 if quick else 400_000) // n)
     flying = measure is _vector_flying_steps_per_second
@@ -105,9 +110,8 @@ def _best_pair(n: int, scenario: str, repeats: int, quick: bool, measure) -> tup
     anchor_args = (_cartpole_balance,) if flying else ()
 
     def make_ours():
-        return gym.make_vec(
-            hfv_gym.ENV_ID, num_envs=n, scenario=scenario, vectorization_mode="vector_entry_point"
-        )
+        return gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=scenario, backend=backend,
+                            vectorization_mode="vector_entry_point")  # fmt: skip
 
     def make_anchor():
         return gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
@@ -136,13 +140,19 @@ def env_figures(
         record(f"env.step via gymnasium.make ({scenario})", "us/step", ours_single,
                "Pendulum-v1 via gymnasium.make", anchor_single, "<= 1.0"),
     ]  # fmt: skip
-    for n in (1, 64, 1024, 8192):
-        ours, anchor = _best_pair(n, scenario, repeats, quick, _vector_steps_per_second)
-        records.append(
-            record(f"vector env, random actions, N = {n} ({scenario})", "steps/s", ours,
-                   f"CartPole-v1 native vector env, random actions, N = {n}", anchor,
-                   ">= 1.0" if n >= 1024 else "report"),
-        )  # fmt: skip
+    compiled = resolve_backend() == "numba"
+    for backend in ("numba", "numpy") if compiled else ("numpy",):
+        # The goal is judged on the default backend (numba when installed); the other is reported.
+        default = backend == ("numba" if compiled else "numpy")
+        for n in (1, 64, 1024, 8192):
+            ours, anchor = _best_pair(
+                n, scenario, repeats, quick, _vector_steps_per_second, backend
+            )
+            records.append(
+                record(f"vector env [{backend}], random actions, N = {n} ({scenario})", "steps/s",
+                       ours, f"CartPole-v1 native vector env, random actions, N = {n}", anchor,
+                       ">= 1.0" if n >= 1024 and default else "report"),
+            )  # fmt: skip
     for n in (1024, 8192):
         ours, anchor = _best_pair(n, scenario, repeats, quick, _vector_flying_steps_per_second)
         records.append(

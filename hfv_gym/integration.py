@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from hfv_gym import backend
 from hfv_gym.params import VehicleParams
 from hfv_gym.plant import linear_model
 from hfv_gym.scenarios import morph_area
@@ -61,6 +62,11 @@ def expm_batched(M: np.ndarray) -> np.ndarray:
     M = np.asarray(M, dtype=float)
     shape = M.shape
     M = M.reshape((-1,) + shape[-2:])
+    compiled = backend.kernels() if shape[-1] == 6 else None
+    if compiled is not None:  # the same algorithm compiled, with balancing (hfv_gym.compiled)
+        E = np.empty_like(M)
+        compiled.expm6_stack(np.ascontiguousarray(M), E)
+        return E.reshape(shape)
     norm = np.abs(M).sum(axis=-2).max(axis=-1)
     s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.25))).astype(int)
     E = _taylor12(M / np.ldexp(1.0, s)[:, None, None])

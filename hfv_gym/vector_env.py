@@ -18,6 +18,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
+from hfv_gym import backend as backends
 from hfv_gym.core import (
     DesignModel,
     design_model,
@@ -37,20 +38,22 @@ from hfv_gym.streams import noise_keys, normals, uniforms
 class EpisodeTable:
     """The constants of ``n`` episodes as the rows of one ``(F, n)`` array, one column each.
 
-    Rows: the one-step map ``Phi`` (30, row-major 5x6), ``z0`` (5), the window in which the morph
-    still needs substeps (start and settle times; both set to inf once it has settled), ``dS``
-    at t = 0, disturbance amplitude (3), inertia, ``d_mu``, disturbance frequency and phase, morph
-    amplitude, sensor noise (3), the morph time of the draw, command times (M) and values (3M,
+    Rows: first what every step reads, in one run of memory: the one-step map ``Phi`` (30,
+    row-major 5x6), the window in which the morph still needs substeps (start and settle times;
+    both inf once it has settled), disturbance amplitude (3), inertia, ``d_mu``, sensor noise
+    (3); then what only a reset reads: ``z0`` (5), ``dS`` at t = 0, disturbance frequency and
+    phase, morph amplitude, the morph time of the draw, command times (M) and values (3M,
     row-major Mx3).
     Copying a column starts an episode: one operation, whatever the number of fields.
     """
 
-    PHI, Z0 = slice(0, 30), slice(30, 35)
-    MORPH_START, MORPH_END, DS0 = 35, 36, 37
-    AMP = slice(38, 41)
-    INERTIA, D_MU, FREQ, PHASE, MORPH_AMP = 41, 42, 43, 44, 45
-    NOISE = slice(46, 49)
-    MORPH_TIME = 49
+    PHI = slice(0, 30)
+    MORPH_START, MORPH_END = 30, 31
+    AMP = slice(32, 35)
+    INERTIA, D_MU = 35, 36
+    NOISE = slice(37, 40)
+    Z0 = slice(40, 45)
+    DS0, FREQ, PHASE, MORPH_AMP, MORPH_TIME = 45, 46, 47, 48, 49
 
     def __init__(self, max_commands: int):
         self.M = max_commands
@@ -108,8 +111,10 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     Arguments are those of ``HFVEnv`` plus ``num_envs``, ``max_episode_steps`` (default: the
     scenario's duration over ``dt``) and ``autoreset_mode`` (Gymnasium's ``NEXT_STEP`` by default;
-    ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as stable-baselines3 needs).
-    ``info`` is a dict of arrays with a leading ``num_envs`` axis (keys as in ``HFVEnv``).
+    ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as stable-baselines3 needs)
+    and ``backend`` (``"numba"``: the compiled step of :mod:`hfv_gym.compiled`; ``"numpy"``: array
+    operations; default: :func:`hfv_gym.backend.resolve`, numba when installed). ``info`` is a
+    dict of arrays with a leading ``num_envs`` axis (keys as in ``HFVEnv``).
     """
 
     def __init__(
@@ -128,6 +133,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
+        backend: str | None = None,
     ) -> None:
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -194,6 +200,10 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._zu = np.zeros((6, N))
         self._next_event = 0.0  # earliest pending command or morph time over all envs
         self._refill_batch = max(1, N // 4)  # prefetch next episodes this many at a time
+        self._kernels = backends.kernels(backend)
+        self.backend = "numpy" if self._kernels is None else "numba"
+        if self._kernels is not None:
+            self._init_compiled()
 
     def design_model(self) -> DesignModel:
         """The nominal design model for classical controllers (no hidden draw)."""
@@ -219,6 +229,25 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
         ``options={"draws": [EpisodeDraw, ...]}`` (or a ``DrawBatch``) forces the episodes' draws.
         """
+        reseeded = self._apply_seeds(seed)
+        forced = self._forced_draws(options)
+        if self._kernels is not None:
+            return self._reset_compiled(reseeded, forced)
+        N = self.num_envs
+        everyone = np.arange(N)
+        self._next_ready[:] = False
+        self._consumed[:] = False
+        if forced is not None:
+            self._next_E[:, everyone] = self._table.build(self.config, forced)
+            self._next_ready[:] = True
+        self._seeded_once = False  # a full reset builds only the current episodes
+        self._reset_envs(everyone)
+        self._seeded_once = True
+        self._autoreset = np.zeros(N, dtype=bool)
+        return self._observe(), self._info()
+
+    def _apply_seeds(self, seed) -> np.ndarray:
+        """Set each sub-environment's stream key and episode counter; True where the key changed."""
         N = self.num_envs
         if seed is None:
             seeds = [None] * N
@@ -228,34 +257,31 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             seeds = list(seed)
             if len(seeds) != N:
                 raise ValueError(f"seed list must have num_envs = {N} entries, got {len(seeds)}")
+        reseeded = np.zeros(N, dtype=bool)
         for i, s in enumerate(seeds):
             if s is not None:
                 self._keys[i], self._episodes[i] = int(s), 0
+                reseeded[i] = True
             elif not self._seeded:
                 self._keys[i] = int(seeding.np_random(None)[0].integers(2**62))
+                reseeded[i] = True
             else:
                 self._episodes[i] += 1
         self._seeded = True
+        return reseeded
+
+    def _forced_draws(self, options: dict | None) -> DrawBatch | None:
         forced = (options or {}).get("draws")
-        if forced is not None:
-            if not isinstance(forced, DrawBatch):
-                forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands)
-            if len(forced) != N:
-                raise ValueError(
-                    f"options['draws'] must have num_envs = {N} entries, got {len(forced)}"
-                )
-        everyone = np.arange(N)
-        self._next_ready[:] = False
-        self._consumed[:] = False
-        if forced is not None:
-            validate_draws(self.config, forced)
-            self._next_E[:, everyone] = self._table.build(self.config, forced)
-            self._next_ready[:] = True
-        self._seeded_once = False  # a full reset builds only the current episodes
-        self._reset_envs(everyone)
-        self._seeded_once = True
-        self._autoreset = np.zeros(N, dtype=bool)
-        return self._observe(), self._info()
+        if forced is None:
+            return None
+        if not isinstance(forced, DrawBatch):
+            forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands)
+        if len(forced) != self.num_envs:
+            raise ValueError(
+                f"options['draws'] must have num_envs = {self.num_envs} entries, got {len(forced)}"
+            )
+        validate_draws(self.config, forced)
+        return forced
 
     def _columns(self, idx: np.ndarray, episodes: np.ndarray) -> np.ndarray:
         """Episode-table columns of episode ``episodes[j]`` of sub-environment ``idx[j]``."""
@@ -313,6 +339,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     # -- step --------------------------------------------------------------------------------
 
     def step(self, actions):
+        if self._kernels is not None:
+            return self._step_compiled(actions)
         N, cfg = self.num_envs, self.config
         a = np.asarray(actions).reshape(-1)
         if a.shape != (N,) or a.dtype.kind != "f" or not math.isfinite(a.sum()):
@@ -386,29 +414,37 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     def _morph(self, idx: np.ndarray, t0: np.ndarray, z: np.ndarray, u: np.ndarray) -> None:
         """Integrate the episodes ``idx`` whose step overlaps the morph (rare; batched)."""
+        z_new, dS_new = self._morph_update(idx, t0[idx], self._z[:, idx].T, u[idx])
+        z[:, idx] = z_new.T
+        dS = self._dS.copy()
+        dS[idx] = dS_new
+        self._dS = dS
+        self._obs[12, idx] = dS[idx] / self.config.params.dS_max
+        self._next_event = min(self._next_cmd_time.min(), self._E[self._table.MORPH_START].min())
+
+    def _morph_update(self, idx, t0, z, u) -> tuple[np.ndarray, np.ndarray]:
+        """``z`` (``(n, 5)``) of episodes ``idx`` after a step from ``t0`` that overlaps the morph,
+        and ``dS`` at its end (eq 80); once the morph has settled, the post-morph one-step map
+        replaces the episode's map in the table (both backends)."""
         cfg, T = self.config, self._table
         draws = T.draws(self._E[:, idx])
-        z[:, idx] = morph_step(cfg.params, draws, cfg.morph_rate, t0[idx], cfg.dt,
-                               self._z[:, idx].T, u[idx]).T  # fmt: skip
-        t1 = t0[idx] + cfg.dt
-        dS = self._dS.copy()
-        dS[idx] = np.where(
+        z_new = morph_step(cfg.params, draws, cfg.morph_rate, t0, cfg.dt, z, u)
+        t1 = t0 + cfg.dt
+        dS = np.where(
             t1 >= draws.morph_time,
             draws.morph_amplitude
             * np.tanh(cfg.morph_rate * np.maximum(t1 - draws.morph_time, 0.0)),
             0.0,
         )  # eq 80
-        self._dS = dS
-        self._obs[12, idx] = dS[idx] / cfg.params.dS_max
         settled = t1 >= draws.morph_time + MORPH_SETTLED / cfg.morph_rate
         if settled.any():
             done = idx[settled]
             after = T.draws(self._E[:, done])
             Phi = episode_map(cfg, after, after.morph_amplitude)
-            self._E[T.PHI][:, done] = Phi.reshape(len(done), 30).T
+            self._E[T.PHI.start : T.PHI.stop, done] = Phi.reshape(len(done), 30).T
             self._E[T.MORPH_START, done] = np.inf
             self._E[T.MORPH_END, done] = np.inf
-            self._next_event = min(self._next_cmd_time.min(), self._E[T.MORPH_START].min())
+        return z_new, dS
 
     def _update_commands(self, due: np.ndarray, t: np.ndarray) -> None:
         T = self._table
@@ -474,6 +510,148 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             "reference": self._x_c.T,
             "inertia": self._E[self._table.INERTIA].copy(),
             "d_mu": self._E[self._table.D_MU].copy(),
+        }
+
+    # -- compiled backend (hfv_gym.compiled) -------------------------------------------------
+
+    #: Prefetched episodes per sub-environment: the pool is refilled, in one batched build, when
+    #: a sub-environment has used all of its own.
+    PREFETCH_DEPTH = 4
+
+    def _init_compiled(self) -> None:
+        """State of the compiled step: the layouts of :mod:`hfv_gym.compiled`."""
+        kc, N, cfg, T = self._kernels, self.num_envs, self.config, self._table
+        self._Q = self.PREFETCH_DEPTH
+        # Indexed [row, env] like the numpy path's arrays but stored env-major (transposed
+        # views): the kernel then reads each environment's record from one place in memory.
+        self._S = np.zeros((N, kc.N_S)).T
+        self._E = np.ascontiguousarray(T.empty(N).T).T
+        self._K = np.zeros((kc.N_K, N), dtype=np.int64)
+        self._K[kc.K_BUILT] = -1  # no episode prefetched yet
+        self._keys = self._K[kc.K_KEY]  # views: the seeding code writes through them
+        self._episodes = self._K[kc.K_EPISODE]
+        self._flags = np.zeros((2, N), dtype=np.uint8)
+        self._nkey = np.zeros(N, dtype=np.uint64)
+        self._no_actions = np.zeros(N)
+        self._no_mask = np.zeros(N, dtype=bool)
+        self._pool = np.zeros((self._Q, N, T.n_rows)).transpose(0, 2, 1)
+        c = np.zeros(kc.N_CFG)
+        c[kc.CFG_DT] = cfg.dt
+        c[kc.CFG_LIMIT] = cfg.elevator_limit
+        rate = cfg.elevator_rate_limit
+        c[kc.CFG_DU] = -1.0 if rate is None else rate * cfg.dt
+        c[kc.CFG_ALPHA_LIMIT] = cfg.alpha_limit
+        c[kc.CFG_THETA_LIMIT] = cfg.theta_limit
+        c[kc.CFG_DS_MAX] = cfg.params.dS_max
+        c[kc.CFG_MAX_STEPS] = self.max_episode_steps
+        c[kc.CFG_N_TRACKED] = len(self._tracked_indices)
+        c[kc.CFG_TRACKED : kc.CFG_TRACKED + 3] = cfg.scenario.tracked
+        c[kc.CFG_NOISY] = float(self._noisy)
+        c[kc.CFG_Q] = self._Q
+        c[kc.CFG_SAME_STEP] = float(self.autoreset_mode == AutoresetMode.SAME_STEP)
+        c[kc.CFG_M] = T.M
+        c[kc.CFG_E_SHARP], c[kc.CFG_E_WIDE] = E_SHARP, E_WIDE
+        c[kc.CFG_W_ACTION], c[kc.CFG_W_SLEW] = W_ACTION, W_SLEW
+        self._cfg = c
+        self._lay = np.array(
+            [T.PHI.start, T.Z0.start, T.MORPH_START, T.MORPH_END, T.DS0, T.AMP.start, T.INERTIA,
+             T.D_MU, T.NOISE.start, T.CMD_T.start, T.CMD_V.start], dtype=np.int64,
+        )  # fmt: skip
+
+    def _refill(self, first: int, last: int) -> None:
+        """Build episodes ``episodes + first`` .. ``episodes + last`` of every sub-environment
+        that lacks them into the pool, in one batch (episode ``e`` goes to slot ``e % Q``)."""
+        kc, K = self._kernels, self._K
+        episodes, built = K[kc.K_EPISODE], K[kc.K_BUILT]
+        lo = np.maximum(built + 1, episodes + first)
+        hi = episodes + last
+        count = np.maximum(hi - lo + 1, 0)
+        total = int(count.sum())
+        if total:
+            envs = np.repeat(np.arange(self.num_envs), count)
+            offsets = np.cumsum(count) - count
+            wanted = lo[envs] + (np.arange(total) - offsets[envs])
+            self._pool[wanted % self._Q, :, envs] = self._columns(envs, wanted).T
+        np.maximum(built, hi, out=built)
+
+    def _reset_compiled(self, reseeded: np.ndarray, forced: DrawBatch | None):
+        kc, N, K = self._kernels, self.num_envs, self._K
+        K[kc.K_BUILT, reseeded] = -1  # a new key invalidates what was prefetched
+        self._flags[:] = 0
+        everyone = np.arange(N)
+        if forced is not None:
+            self._E[:] = self._table.build(self.config, forced)
+            np.maximum(K[kc.K_BUILT], K[kc.K_EPISODE], out=K[kc.K_BUILT])
+            self._refill(1, 1)
+        else:
+            self._refill(0, 1)
+            self._E[:] = self._pool[K[kc.K_EPISODE] % self._Q, :, everyone].T
+        obs, reward, terminated, truncated, info = self._outputs()
+        self._advance(kc.MODE_BEGIN, np.ones(N, dtype=bool), obs, reward, terminated, truncated,
+                      info)  # fmt: skip
+        return obs, self._info_from(info)
+
+    def _outputs(self):
+        """Fresh output arrays of one step (callers may keep what a step returned)."""
+        N = self.num_envs
+        return (np.empty((N, N_OBS), dtype=np.float32), np.empty(N), np.empty(N, dtype=bool),
+                np.empty(N, dtype=bool), np.empty((N, self._kernels.N_INFO)))  # fmt: skip
+
+    def _advance(self, mode, mask, obs, reward, terminated, truncated, info, actions=None):
+        """One call of :func:`hfv_gym.compiled.advance_envs` on this environment's state."""
+        return self._kernels.advance_envs(
+            mode, self._no_actions if actions is None else actions, mask, self._E, self._pool,
+            self._S, self._K, self._flags, self._nkey, self._cfg, self._lay, obs, reward,
+            terminated, truncated, info,
+        )  # fmt: skip
+
+    def _step_compiled(self, actions):
+        kc, N = self._kernels, self.num_envs
+        a = np.asarray(actions)
+        if a.dtype.kind != "f" or a.size != N or a.shape not in ((N, 1), (N,)):
+            a = validate_action(actions, N)  # raises for a wrong shape or non-numeric entries
+        a = a.reshape(N)
+        obs, reward, terminated, truncated, info = self._outputs()
+        out = (obs, reward, terminated, truncated, info)
+        bad, pending, done, starving = self._advance(kc.MODE_STEP, self._no_mask, *out, a)
+        if bad:
+            validate_action(actions, N)
+            raise ValueError(f"action must be finite, got {a[bad - 1]!r} at index {bad - 1}")
+        if pending:
+            self._morph_compiled()
+            done += self._advance(kc.MODE_FINISH, self._no_mask, *out)[2]
+        result = self._info_from(info)
+        if done and self.autoreset_mode == AutoresetMode.SAME_STEP:
+            finished = terminated | truncated
+            final = {"final_obs": obs.copy(), "final_info": self._info_from(info.copy()),
+                     "_final_obs": finished, "_final_info": finished}  # fmt: skip
+            starving += self._advance(kc.MODE_RESTART, finished, *out)[3]
+            result = {**self._info_from(info), **final}
+        if starving:
+            self._refill(1, self._Q)
+        return obs, reward, terminated, truncated, result
+
+    def _morph_compiled(self) -> None:
+        """Integrate the steps the kernel left pending (they overlap the morph)."""
+        kc, cfg, S = self._kernels, self.config, self._S
+        idx = np.flatnonzero(self._flags[kc.F_PENDING])
+        t0 = self._K[kc.K_STEP, idx] * cfg.dt
+        z_new, dS_new = self._morph_update(idx, t0, S[kc.S_Z : kc.S_Z + 5, idx].T, S[kc.S_U, idx])
+        S[kc.S_Z : kc.S_Z + 5, idx] = z_new.T
+        S[kc.S_DS, idx] = dS_new
+
+    def _info_from(self, buffer: np.ndarray) -> dict:
+        """``info`` (the keys of ``_info``) as views of one ``(N, N_INFO)`` buffer."""
+        kc = self._kernels
+        return {
+            "t": buffer[:, kc.I_T],
+            "state": buffer[:, kc.I_STATE : kc.I_STATE + 3],
+            "elevator": buffer[:, kc.I_ELEVATOR],
+            "dS": buffer[:, kc.I_DS],
+            "disturbance": buffer[:, kc.I_DISTURBANCE : kc.I_DISTURBANCE + 3],
+            "reference": buffer[:, kc.I_REFERENCE : kc.I_REFERENCE + 3],
+            "inertia": buffer[:, kc.I_INERTIA],
+            "d_mu": buffer[:, kc.I_D_MU],
         }
 
 

@@ -7,6 +7,7 @@ from conftest import stabilising_action
 from gymnasium.vector import AutoresetMode
 
 import hfv_gym
+from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.env import HFVEnv
 from hfv_gym.vector_env import HFVVectorEnv
 
@@ -23,15 +24,19 @@ def test_make_vec_gives_the_native_vector_env():
     assert info["state"].shape == (3, 3)
 
 
+BACKENDS = ["numpy"] + (["numba"] if resolve_backend() == "numba" else [])
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("scenario", ["paper-hybrid", "train", "heldout"])
-def test_sub_env_i_matches_single_env_with_seed_s_plus_i(scenario):
+def test_sub_env_i_matches_single_env_with_seed_s_plus_i(scenario, backend):
     """Across a morph and an autoreset into a second episode, to 1e-12.
 
     Each side closes the loop on its own observations: with the open-loop unstable plant, feeding
     one side's actions to the other would amplify round-off (1e-16) by e^(2.4 t).
     """
     n, seed, steps = 3, 11, 1100
-    venv = HFVVectorEnv(num_envs=n, scenario=scenario, max_episode_steps=900)
+    venv = HFVVectorEnv(num_envs=n, scenario=scenario, max_episode_steps=900, backend=backend)
     obs_v, info_v = venv.reset(seed=seed)
     singles = [HFVEnv(scenario=scenario) for _ in range(n)]
     obs_s = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
@@ -60,8 +65,11 @@ def test_sub_env_i_matches_single_env_with_seed_s_plus_i(scenario):
     assert venv._episodes.min() >= 1  # every sub-environment went into a second episode
 
 
-def test_same_step_autoreset_reports_final_observation():
-    venv = HFVVectorEnv(num_envs=2, scenario="paper-nominal", autoreset_mode="same_step")
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_same_step_autoreset_reports_final_observation(backend):
+    venv = HFVVectorEnv(
+        num_envs=2, scenario="paper-nominal", autoreset_mode="same_step", backend=backend
+    )
     venv.reset(seed=0)
     for _ in range(500):
         obs, _, term, trunc, info = venv.step(np.ones((2, 1), dtype=np.float32))
@@ -74,8 +82,9 @@ def test_same_step_autoreset_reports_final_observation():
     assert obs[i, 13] == 0.0  # the new episode starts at trim
 
 
-def test_vector_bad_actions_raise():
-    venv = HFVVectorEnv(num_envs=2)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_vector_bad_actions_raise(backend):
+    venv = HFVVectorEnv(num_envs=2, backend=backend)
     venv.reset(seed=0)
     for bad in (np.array([[0.0], [np.nan]]), np.zeros((3, 1)), np.zeros((2, 2))):
         with pytest.raises(ValueError, match="action"):

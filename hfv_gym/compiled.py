@@ -1,0 +1,384 @@
+"""Compiled hot paths (numba): the vector environment's step and the batched matrix exponential.
+
+Optional: ``hfv_gym`` imports this module only when numba is installed (the ``fast`` extra) and
+``HFV_GYM_BACKEND`` is not ``numpy`` (:mod:`hfv_gym.backend`); the numpy code it replaces stays
+the reference and the fallback. The step kernel is one loop over environments doing, in one
+pass over memory, what the numpy path does in some forty passes over arrays of N: the same
+arithmetic in the same order, IEEE double without fast-math, so both paths agree to round-off
+(``tests/test_compiled.py``).
+
+Arrays are indexed ``[row, env]`` as in :mod:`hfv_gym.vector_env` but stored env-major (the
+vector environment hands in transposed views), so one environment's record is contiguous:
+
+- ``E`` ``(F, N)``: the running episodes' constants, rows of ``vector_env.EpisodeTable``;
+  ``pool`` ``(Q, F, N)``: prefetched episodes, episode ``e`` of environment ``i`` in slot
+  ``e % Q``.
+- ``S`` ``(N_S, N)`` float state, rows ``S_*`` below; ``K`` ``(N_K, N)`` int64 counters, rows
+  ``K_*``; ``flags`` ``(2, N)`` uint8; ``nkey`` ``(N,)`` uint64 measurement-noise keys.
+- ``cfg``: the configuration as floats (``CFG_*``); ``lay``: the table's row offsets (``LAY_*``),
+  passed in rather than read as globals so a cached compilation never sees a stale layout.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+# State rows (S) and counter rows (K).
+S_Z, S_U, S_A_PREV, S_XM_PREV, S_XC, S_DS, S_NEXT_CMD = 0, 5, 6, 7, 10, 13, 14
+N_S = 15
+K_STEP, K_EPISODE, K_BUILT, K_KEY = 0, 1, 2, 3
+N_K = 4
+F_AUTORESET, F_PENDING = 0, 1
+
+# Configuration entries (cfg).
+CFG_DT, CFG_LIMIT, CFG_DU, CFG_ALPHA_LIMIT, CFG_THETA_LIMIT, CFG_DS_MAX = 0, 1, 2, 3, 4, 5
+CFG_MAX_STEPS, CFG_N_TRACKED, CFG_TRACKED = 6, 7, 8  # CFG_TRACKED: three entries
+CFG_NOISY, CFG_Q, CFG_SAME_STEP, CFG_M = 11, 12, 13, 14
+CFG_E_SHARP, CFG_E_WIDE, CFG_W_ACTION, CFG_W_SLEW = 15, 16, 17, 18
+N_CFG = 19
+
+# Table layout entries (lay).
+(LAY_PHI, LAY_Z0, LAY_MORPH_START, LAY_MORPH_END, LAY_DS0, LAY_AMP, LAY_INERTIA, LAY_D_MU,
+ LAY_NOISE, LAY_CMD_T, LAY_CMD_V) = range(11)  # fmt: skip
+
+# Info columns (info buffer (N, N_INFO)).
+I_T, I_STATE, I_ELEVATOR, I_DS, I_DISTURBANCE, I_REFERENCE, I_INERTIA, I_D_MU = (
+    0, 1, 4, 5, 6, 9, 12, 13)  # fmt: skip
+N_INFO = 14
+
+RAD_TO_DEG = 180.0 / math.pi
+
+# SplitMix64 constants of hfv_gym.streams, as uint64 so numba keeps unsigned arithmetic.
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+_DOMAIN_NOISE = np.uint64(0x6E6F697365)
+_TWO_M53 = 1.0 / 2.0**53
+_TWO_PI = 2.0 * np.pi
+
+_LONE_NORM = 1.0 / 16.0  # target norm of a row or column whose partner is zero
+_TAYLOR = np.array([1.0 / math.factorial(k) for k in range(13)])
+
+
+# -- random streams (bit-identical to hfv_gym.streams) ------------------------------------------
+
+
+@nb.njit(cache=True, inline="always")
+def _mix(x):
+    x = x ^ (x >> _S30)
+    x = x * _M1
+    x = x ^ (x >> _S27)
+    x = x * _M2
+    return x ^ (x >> _S31)
+
+
+@nb.njit(cache=True)
+def noise_key(key, episode):
+    """``hfv_gym.streams.noise_keys`` for one (key, episode)."""
+    h = _mix(np.uint64(0) ^ (np.uint64(key) + _GOLDEN))
+    h = _mix(h ^ (np.uint64(episode) + _GOLDEN))
+    return _mix(h ^ (_DOMAIN_NOISE + _GOLDEN))
+
+
+@nb.njit(cache=True, inline="always")
+def _normal(h_step, channel):
+    """Standard normal of ``channel`` (0-2) from the step's hash (``hfv_gym.streams.normals``)."""
+    h1 = _mix(h_step ^ (np.uint64(channel) + _GOLDEN))
+    h2 = _mix(h_step ^ (np.uint64(channel + 3) + _GOLDEN))
+    u1 = np.float64(h1 >> _S11) * _TWO_M53
+    u2 = np.float64(h2 >> _S11) * _TWO_M53
+    return math.sqrt(-2.0 * math.log1p(-u1)) * math.cos(_TWO_PI * u2)
+
+
+# -- matrix exponential ------------------------------------------------------------------------
+
+
+@nb.njit(cache=True, inline="always")
+def _matmul6(X, Y, out):
+    for i in range(6):
+        for j in range(6):
+            s = X[i, 0] * Y[0, j]
+            for k in range(1, 6):
+                s += X[i, k] * Y[k, j]
+            out[i, j] = s
+
+
+@nb.njit(cache=True, inline="always")
+def _pow2_exponent(x):
+    """``e`` with ``2**(e-1) <= x < 2**e`` for ``x > 0`` (``math.frexp``, no logarithm)."""
+    return math.frexp(x)[1]
+
+
+@nb.njit(cache=True)
+def expm6_stack(Ms, out):
+    """``out[b] = expm(Ms[b])`` for a stack of 6x6 matrices ``(n_b, 6, 6)``: the algorithm of
+    :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, per-matrix
+    scaling to a 1-norm <= 1/4, squaring), with one addition: each matrix is first balanced by
+    a diagonal similarity ``D^-1 M D`` of powers of two (exact in floating point), which for the
+    plant's maps brings the 1-norm from ~4 (the elevator column) to ~0.3 and so saves about four
+    squarings. ``D`` comes from the matrix alone, so no matrix depends on the rest of the stack.
+    """
+    X = np.empty((6, 6))
+    X2 = np.empty((6, 6))
+    X3 = np.empty((6, 6))
+    X4 = np.empty((6, 6))
+    P = np.empty((6, 6))
+    T = np.empty((6, 6))
+    d = np.empty(6)
+    c = _TAYLOR
+    for b in range(Ms.shape[0]):
+        M = Ms[b]
+        # Balance: two sweeps of the Parlett-Reinsch iteration in powers of two, bringing each
+        # row's off-diagonal norm near its column's; a row or column whose partner is zero (the
+        # held input's row) is shrunk alone.
+        for i in range(6):
+            d[i] = 1.0
+        for _sweep in range(2):
+            for i in range(6):
+                r = 0.0
+                col = 0.0
+                for j in range(6):
+                    if j != i:
+                        r += abs(M[i, j]) * d[j]
+                        col += abs(M[j, i]) / d[j]
+                r /= d[i]
+                col *= d[i]
+                if r > 0.0 and col > 0.0:
+                    d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
+                elif col > _LONE_NORM:
+                    d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
+                elif r > _LONE_NORM:
+                    d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
+        norm = 0.0
+        for j in range(6):
+            s = 0.0
+            for i in range(6):
+                X[i, j] = M[i, j] * (d[j] / d[i])
+                s += abs(X[i, j])
+            norm = max(norm, s)
+        squarings = 0
+        if norm > 0.25:
+            squarings = _pow2_exponent(norm / 0.25)
+        if squarings:
+            for i in range(6):
+                for j in range(6):
+                    X[i, j] = math.ldexp(X[i, j], -squarings)
+        _matmul6(X, X, X2)
+        _matmul6(X2, X, X3)
+        _matmul6(X2, X2, X4)
+        for i in range(6):
+            for j in range(6):
+                P[i, j] = c[9] * X[i, j] + c[10] * X2[i, j] + c[11] * X3[i, j] + c[12] * X4[i, j]
+            P[i, i] += c[8]
+        _matmul6(X4, P, T)
+        for i in range(6):
+            for j in range(6):
+                P[i, j] = c[5] * X[i, j] + c[6] * X2[i, j] + c[7] * X3[i, j] + T[i, j]
+            P[i, i] += c[4]
+        _matmul6(X4, P, T)
+        for i in range(6):
+            for j in range(6):
+                T[i, j] = c[1] * X[i, j] + c[2] * X2[i, j] + c[3] * X3[i, j] + T[i, j]
+            T[i, i] += c[0]
+        for _ in range(squarings):
+            _matmul6(T, T, P)
+            for i in range(6):
+                for j in range(6):
+                    T[i, j] = P[i, j]
+        for i in range(6):
+            for j in range(6):
+                out[b, i, j] = T[i, j] * (d[i] / d[j])
+
+
+# -- the vector environment's step -------------------------------------------------------------
+
+#: What :func:`advance_envs` does to each environment it visits.
+MODE_STEP = 0  # every environment: autoreset, or apply the action and step (not the morph's)
+MODE_FINISH = 1  # environments left pending by MODE_STEP, whose z the caller has advanced
+MODE_BEGIN = 2  # environments in mask: t = 0 of the episode already in column i of E
+MODE_RESTART = 3  # environments in mask: the next episode from the pool (SAME_STEP autoreset)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, reward, term, trunc,
+                 info):  # fmt: skip
+    """One pass over the environments (``mode``: ``MODE_*``); returns ``(bad, pending, done,
+    starving)``.
+
+    The loop body is written out in full, without helper calls: numba reference-counts the
+    arrays it hands to a helper on every call, which cost five times the arithmetic here.
+    ``bad``: index + 1 of the first non-finite action (nothing changed then), else 0.
+    ``pending``: steps that overlap the morph (``flags[F_PENDING]``; only the action is applied;
+    the caller integrates them and calls again with ``MODE_FINISH``). ``done``: episodes that
+    ended. ``starving``: environments that used their last prefetched episode.
+    """
+    N = S.shape[1]
+    if mode == MODE_STEP:
+        for i in range(N):
+            if not math.isfinite(a[i]):
+                return i + 1, 0, 0, 0
+    # Configuration and layout, hoisted; the reciprocals are those the numpy path multiplies by.
+    dt = cfg[CFG_DT]
+    limit = cfg[CFG_LIMIT]
+    inv_limit = 1.0 / limit
+    du = cfg[CFG_DU]
+    alpha_limit = cfg[CFG_ALPHA_LIMIT]
+    theta_limit = cfg[CFG_THETA_LIMIT]
+    dS_max = cfg[CFG_DS_MAX]
+    max_steps = cfg[CFG_MAX_STEPS]
+    tracking_scale = 0.5 / cfg[CFG_N_TRACKED]
+    tracked0 = cfg[CFG_TRACKED]
+    tracked1 = cfg[CFG_TRACKED + 1]
+    tracked2 = cfg[CFG_TRACKED + 2]
+    noisy = cfg[CFG_NOISY] > 0.0
+    Q = np.int64(cfg[CFG_Q])
+    same_step = cfg[CFG_SAME_STEP] > 0.0
+    M = np.int64(cfg[CFG_M])
+    sharp = -1.0 / cfg[CFG_E_SHARP]
+    wide = 1.0 / cfg[CFG_E_WIDE]
+    w_action = cfg[CFG_W_ACTION]
+    w_slew = cfg[CFG_W_SLEW]
+    rate_scale = RAD_TO_DEG / dt
+    phi = lay[LAY_PHI]
+    z0_row = lay[LAY_Z0]
+    morph_start_row = lay[LAY_MORPH_START]
+    morph_end_row = lay[LAY_MORPH_END]
+    ds0_row = lay[LAY_DS0]
+    amp_row = lay[LAY_AMP]
+    inertia_row = lay[LAY_INERTIA]
+    d_mu_row = lay[LAY_D_MU]
+    noise_row = lay[LAY_NOISE]
+    cmd_t_row = lay[LAY_CMD_T]
+    cmd_v_row = lay[LAY_CMD_V]
+    F = E.shape[0]
+    pending = 0
+    done = 0
+    starving = 0
+    for i in range(N):
+        # -- start an episode, or advance the plant -------------------------------------------
+        at_reset = False
+        if mode == MODE_FINISH:
+            if flags[F_PENDING, i] == 0:
+                continue
+            flags[F_PENDING, i] = 0
+        elif mode == MODE_BEGIN or mode == MODE_RESTART or flags[F_AUTORESET, i]:
+            if mode == MODE_BEGIN or mode == MODE_RESTART:
+                if not mask[i]:
+                    continue
+            if mode != MODE_BEGIN:
+                flags[F_AUTORESET, i] = 0
+                e = K[K_EPISODE, i] + 1
+                K[K_EPISODE, i] = e
+                slot = e % Q
+                for f in range(F):
+                    E[f, i] = pool[slot, f, i]
+                if K[K_BUILT, i] < e + 1:
+                    starving += 1
+            at_reset = True
+        else:
+            u = min(max(np.float64(a[i]), -1.0), 1.0) * limit
+            if du >= 0.0:
+                u_prev = S[S_U, i]
+                u = min(max(u, u_prev - du), u_prev + du)
+            S[S_U, i] = u
+            t0 = K[K_STEP, i] * dt
+            if t0 + dt > E[morph_start_row, i] and t0 < E[morph_end_row, i]:
+                flags[F_PENDING, i] = 1
+                pending += 1
+                continue
+            # Exact zero-order-hold step z <- Phi [z; u], summed in the order of advance_one.
+            z0 = S[S_Z, i]
+            z1 = S[S_Z + 1, i]
+            z2 = S[S_Z + 2, i]
+            z3 = S[S_Z + 3, i]
+            z4 = S[S_Z + 4, i]
+            for r in range(5):
+                p = phi + 6 * r
+                S[S_Z + r, i] = (
+                    E[p, i] * z0 + E[p + 1, i] * z1 + E[p + 2, i] * z2 + E[p + 3, i] * z3
+                    + E[p + 4, i] * z4 + E[p + 5, i] * u
+                )  # fmt: skip
+        if at_reset:  # the state of HFVVectorEnv._reset_envs
+            for r in range(5):
+                S[S_Z + r, i] = E[z0_row + r, i]
+            S[S_DS, i] = E[ds0_row, i]
+            S[S_U, i] = 0.0
+            S[S_A_PREV, i] = 0.0
+            for ch in range(3):
+                S[S_XC + ch, i] = 0.0
+            S[S_NEXT_CMD, i] = E[cmd_t_row, i]
+            k = 0
+            if noisy:
+                nkey[i] = noise_key(K[K_KEY, i], K[K_EPISODE, i])
+        else:
+            k = K[K_STEP, i] + 1
+        K[K_STEP, i] = k
+        t = k * dt
+        # -- commands (HFVVectorEnv._update_commands) -------------------------------------------
+        if t >= S[S_NEXT_CMD, i] - 1e-9:
+            j = -1
+            for m in range(M):
+                if E[cmd_t_row + m, i] <= t + 1e-9:
+                    j += 1
+            for ch in range(3):
+                S[S_XC + ch, i] = E[cmd_v_row + 3 * j + ch, i]
+            S[S_NEXT_CMD, i] = E[cmd_t_row + j + 1, i] if j + 1 < M else np.inf
+        # -- measurement, observation, info (HFVVectorEnv._observe, _info) --------------------
+        h_step = _mix(nkey[i] ^ (np.uint64(k) + _GOLDEN)) if noisy else np.uint64(0)
+        tracking = 0.0
+        for ch in range(3):
+            x = S[S_Z + ch, i]
+            if noisy:
+                x = x + _normal(h_step, ch) * E[noise_row + ch, i]
+            xc = S[S_XC + ch, i]
+            tracked = tracked0 if ch == 0 else (tracked1 if ch == 1 else tracked2)
+            obs[i, ch] = x * RAD_TO_DEG
+            obs[i, 3 + ch] = xc * RAD_TO_DEG
+            if tracked > 0.0:
+                err = x - xc
+                obs[i, 6 + ch] = err * RAD_TO_DEG
+                err = abs(err)
+                tracking += math.exp(err * sharp) + max(0.0, 1.0 - err * wide)
+            else:
+                obs[i, 6 + ch] = 0.0
+            obs[i, 9 + ch] = 0.0 if at_reset else (x - S[S_XM_PREV + ch, i]) * rate_scale
+            S[S_XM_PREV + ch, i] = x
+            obs[i, 14 + ch] = tracked
+        u = S[S_U, i]
+        obs[i, 12] = S[S_DS, i] / dS_max
+        obs[i, 13] = u * inv_limit
+        info[i, I_T] = t
+        for ch in range(3):
+            info[i, I_STATE + ch] = S[S_Z + ch, i]
+            info[i, I_DISTURBANCE + ch] = E[amp_row + ch, i] * S[S_Z + 3, i]
+            info[i, I_REFERENCE + ch] = S[S_XC + ch, i]
+        info[i, I_ELEVATOR] = u
+        info[i, I_DS] = S[S_DS, i]
+        info[i, I_INERTIA] = E[inertia_row, i]
+        info[i, I_D_MU] = E[d_mu_row, i]
+        # -- reward, termination (HFVVectorEnv.step) -------------------------------------------
+        if at_reset:
+            if mode == MODE_STEP:  # a NEXT_STEP autoreset step
+                reward[i] = 0.0
+                term[i] = False
+                trunc[i] = False
+            continue
+        a_applied = u * inv_limit
+        slew = a_applied - S[S_A_PREV, i]
+        reward[i] = tracking * tracking_scale - (
+            w_action * (a_applied * a_applied) + w_slew * (slew * slew)
+        )
+        S[S_A_PREV, i] = a_applied
+        terminated = abs(S[S_Z, i]) > alpha_limit or abs(S[S_Z + 2, i]) > theta_limit
+        truncated = k >= max_steps
+        term[i] = terminated
+        trunc[i] = truncated
+        if terminated or truncated:
+            done += 1
+            if not same_step:
+                flags[F_AUTORESET, i] = 1
+    return 0, pending, done, starving

@@ -1,0 +1,113 @@
+"""The compiled backend (hfv_gym.compiled, numba) against the numpy reference it replaces."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.linalg
+from conftest import stabilising_action
+
+import hfv_gym
+from hfv_gym import backend, streams
+from hfv_gym.integration import augmented_matrix
+from hfv_gym.plant import linear_model
+from hfv_gym.vector_env import HFVVectorEnv
+
+compiled = pytest.importorskip("hfv_gym.compiled", reason="numba is not installed")
+
+
+def test_expm6_matches_scipy_on_plant_maps_and_general_matrices():
+    p = hfv_gym.make_params()
+    rng = np.random.default_rng(0)
+    n = 300
+    A, B = linear_model(p, rng.uniform(-p.dS_max, p.dS_max, n), p.Iy0 * rng.uniform(0.6, 1.4, n),
+                        rng.uniform(-0.02, 0.02, n))  # fmt: skip
+    plant = augmented_matrix(A, B, rng.uniform(-0.15, 0.15, (n, 3)), rng.uniform(0.5, 3, n))
+    general = rng.normal(size=(n, 6, 6)) * rng.uniform(1e-3, 3.0, (n, 1, 1))
+    for stack, dt, tol in ((plant, 0.01, 1e-14), (plant, 0.3, 1e-13), (general, 1.0, 1e-12)):
+        M = stack * dt
+        out = np.empty_like(M)
+        compiled.expm6_stack(M, out)
+        ref = np.array([scipy.linalg.expm(m) for m in M])
+        rel = np.abs(out - ref).max(axis=(1, 2)) / np.abs(ref).max(axis=(1, 2))
+        assert rel.max() < tol
+    zero = np.zeros((1, 6, 6))
+    compiled.expm6_stack(zero, out[:1])
+    assert np.array_equal(out[0], np.eye(6))
+
+
+def test_noise_stream_is_bit_identical_to_hfv_gym_streams():
+    keys, episodes = np.array([0, 7, 2**40 + 3]), np.array([0, 5, 123])
+    expected = streams.noise_keys(keys, episodes)
+    got = [compiled.noise_key(int(k), int(e)) for k, e in zip(keys, episodes)]
+    assert [int(v) for v in got] == [int(v) for v in expected]
+
+
+@pytest.mark.parametrize("scenario", ["paper-hybrid", "train", "heldout"])
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_numba_and_numpy_backends_agree(scenario, mode):
+    """Same seeds, each side closing the loop on its own observations, across the morph and
+    autoresets (max_episode_steps forces several): states to 1e-12, everything else exactly
+    or to float32 round-off."""
+    n, steps = 6, 1300
+    envs = [HFVVectorEnv(num_envs=n, scenario=scenario, max_episode_steps=400,
+                         autoreset_mode=mode, backend=b) for b in ("numpy", "numba")]  # fmt: skip
+    assert [e.backend for e in envs] == ["numpy", "numba"]
+    outs = [e.reset(seed=5) for e in envs]
+    np.testing.assert_allclose(outs[0][0], outs[1][0], rtol=1e-6, atol=1e-6)
+    obs = [o[0] for o in outs]
+    for _ in range(steps):
+        results = [e.step(stabilising_action(o)) for e, o in zip(envs, obs)]
+        (o0, r0, te0, tr0, i0), (o1, r1, te1, tr1, i1) = results
+        np.testing.assert_allclose(o0, o1, rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(r0, r1, rtol=0, atol=1e-12)
+        assert np.array_equal(te0, te1) and np.array_equal(tr0, tr1)
+        for key in ("t", "state", "elevator", "dS", "disturbance", "reference", "inertia", "d_mu"):
+            np.testing.assert_allclose(i0[key], i1[key], rtol=0, atol=1e-12, err_msg=key)
+        if "final_obs" in i0 or "final_obs" in i1:
+            assert np.array_equal(i0["_final_obs"], i1["_final_obs"])
+            np.testing.assert_allclose(i0["final_obs"], i1["final_obs"], rtol=1e-5, atol=1e-5)
+        obs = [o0, o1]
+    assert envs[1]._episodes.min() >= 2  # every sub-environment went through autoresets
+
+
+def test_random_actions_crash_and_refill_the_episode_pool():
+    """Random actions crash episodes every few dozen steps: the pool is refilled in batches and
+    every episode still comes from its own (seed, episode) stream."""
+    n = 16
+    env = HFVVectorEnv(num_envs=n, scenario="paper-hybrid", backend="numba")
+    ref = HFVVectorEnv(num_envs=n, scenario="paper-hybrid", backend="numpy")
+    rng = np.random.default_rng(1)
+    env.reset(seed=3), ref.reset(seed=3)
+    for _ in range(600):
+        a = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
+        _, r1, t1, _, i1 = env.step(a)
+        _, r0, t0, _, i0 = ref.step(a)
+        assert np.array_equal(t0, t1)
+        np.testing.assert_allclose(i1["inertia"], i0["inertia"], rtol=0, atol=0)
+    assert env._episodes.min() >= env.PREFETCH_DEPTH + 1  # the pool ran dry and was refilled
+
+
+def test_compiled_bad_actions_raise_and_leave_the_state_alone():
+    env = HFVVectorEnv(num_envs=3, backend="numba")
+    env.reset(seed=0)
+    before = env._S.copy()
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([[0.0], [np.inf], [0.0]], dtype=np.float32))
+    assert np.array_equal(before, env._S)
+    for bad in (np.zeros((3, 2)), np.zeros((4, 1)), [["a"], ["b"], ["c"]]):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
+
+
+def test_backend_choice_is_validated():
+    with pytest.raises(ValueError, match="valid"):
+        HFVVectorEnv(num_envs=1, backend="cuda")
+    assert backend.resolve("numpy") == "numpy"
+    assert backend.resolve("auto") == "numba"  # numba is installed here
+
+
+def test_import_hfv_gym_does_not_import_numba():
+    code = "import hfv_gym, hfv_gym.env, hfv_gym.vector_env, sys; assert 'numba' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
