@@ -101,7 +101,13 @@ def _hfv_pole_placement():
 
 
 def _best_pair(
-    n: int, scenario: str, repeats: int, quick: bool, measure, backend: str = "auto"
+    n: int,
+    scenario: str,
+    repeats: int,
+    quick: bool,
+    measure,
+    backend: str = "auto",
+    num_threads: int = 1,
 ) -> tuple[float, float]:
     """Best of ``repeats`` alternating rounds for our vector env and CartPole's, ``N = n``."""
     steps = max(100 if quick else 300, (50_000 if quick else 400_000) // n)
@@ -111,6 +117,7 @@ def _best_pair(
 
     def make_ours():
         return gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=scenario, backend=backend,
+                            num_threads=num_threads,
                             vectorization_mode="vector_entry_point")  # fmt: skip
 
     def make_anchor():
@@ -152,6 +159,16 @@ def env_figures(
                 record(f"vector env [{backend}], random actions, N = {n} ({scenario})", "steps/s",
                        ours, f"CartPole-v1 native vector env, random actions, N = {n}", anchor,
                        ">= 1.0" if n >= 1024 and default else "report"),
+            )  # fmt: skip
+    if compiled:  # the optional threaded step (both cores here; CartPole uses one)
+        for n in (1024, 8192):
+            ours, anchor = _best_pair(
+                n, scenario, repeats, quick, _vector_steps_per_second, "numba", num_threads=2
+            )
+            records.append(
+                record(f"vector env [numba, 2 threads], random actions, N = {n} ({scenario})",
+                       "steps/s", ours, f"CartPole-v1 native vector env, random actions, N = {n}",
+                       anchor, "report"),
             )  # fmt: skip
     for n in (1024, 8192):
         ours, anchor = _best_pair(n, scenario, repeats, quick, _vector_flying_steps_per_second)

@@ -22,6 +22,7 @@ vector environment hands in transposed views), so one environment's record is co
 from __future__ import annotations
 
 import math
+import types
 
 import numba as nb
 import numpy as np
@@ -98,13 +99,32 @@ def _normal(h_step, channel):
 
 
 @nb.njit(cache=True, inline="always")
-def _matmul6(X, Y, out):
-    for i in range(6):
-        for j in range(6):
-            s = X[i, 0] * Y[0, j]
-            for k in range(1, 6):
-                s += X[i, k] * Y[k, j]
-            out[i, j] = s
+def _matmul6(X, Y, out, structured):
+    """``out = X @ Y`` for 6x6 ``X``, ``Y``. ``structured``: both have the zero pattern of the
+    augmented matrix of :mod:`hfv_gym.integration` (rows 3-4 nonzero only in columns 3-4, row 5
+    only in column 5), which products keep; the products of those zeros are skipped (they add
+    only signed zeros), 78 multiplications instead of 216."""
+    if not structured:
+        for i in range(6):
+            for j in range(6):
+                s = X[i, 0] * Y[0, j]
+                for k in range(1, 6):
+                    s += X[i, k] * Y[k, j]
+                out[i, j] = s
+        return
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = X[i, 0] * Y[0, j] + X[i, 1] * Y[1, j] + X[i, 2] * Y[2, j]
+        for j in range(3, 5):
+            out[i, j] = (
+                X[i, 0] * Y[0, j] + X[i, 1] * Y[1, j] + X[i, 2] * Y[2, j]
+                + X[i, 3] * Y[3, j] + X[i, 4] * Y[4, j]
+            )  # fmt: skip
+        out[i, 5] = X[i, 0] * Y[0, 5] + X[i, 1] * Y[1, 5] + X[i, 2] * Y[2, 5] + X[i, 5] * Y[5, 5]
+    for i in range(3, 5):
+        for j in range(3, 5):
+            out[i, j] = X[i, 3] * Y[3, j] + X[i, 4] * Y[4, j]
+    out[5, 5] = X[5, 5] * Y[5, 5]
 
 
 @nb.njit(cache=True, inline="always")
@@ -113,46 +133,67 @@ def _pow2_exponent(x):
     return math.frexp(x)[1]
 
 
+@nb.njit(cache=True, inline="always")
+def _has_augmented_structure(M):
+    for i in range(3, 6):
+        for j in range(6):
+            if M[i, j] != 0.0 and not (i < 5 and 3 <= j <= 4):
+                return False
+    return True
+
+
 @nb.njit(cache=True)
 def expm6_stack(Ms, out):
     """``out[b] = expm(Ms[b])`` for a stack of 6x6 matrices ``(n_b, 6, 6)``: the algorithm of
     :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, per-matrix
-    scaling to a 1-norm <= 1/4, squaring), with one addition: each matrix is first balanced by
+    scaling to a 1-norm <= 1/4, squaring), with two additions. Each matrix is first balanced by
     a diagonal similarity ``D^-1 M D`` of powers of two (exact in floating point), which for the
-    plant's maps brings the 1-norm from ~4 (the elevator column) to ~0.3 and so saves about four
-    squarings. ``D`` comes from the matrix alone, so no matrix depends on the rest of the stack.
+    plant's maps brings the 1-norm from ~4 (the elevator column) to ~0.2 and so saves about four
+    squarings; and a matrix with the augmented matrix's zero pattern is multiplied without its
+    structural zeros. Both depend on the matrix alone: no matrix depends on the rest of the stack.
     """
-    X = np.empty((6, 6))
-    X2 = np.empty((6, 6))
-    X3 = np.empty((6, 6))
-    X4 = np.empty((6, 6))
-    P = np.empty((6, 6))
-    T = np.empty((6, 6))
+    X = np.zeros((6, 6))
+    X2 = np.zeros((6, 6))
+    X3 = np.zeros((6, 6))
+    X4 = np.zeros((6, 6))
+    P = np.zeros((6, 6))
+    T = np.zeros((6, 6))
     d = np.empty(6)
     c = _TAYLOR
     for b in range(Ms.shape[0]):
         M = Ms[b]
-        # Balance: two sweeps of the Parlett-Reinsch iteration in powers of two, bringing each
-        # row's off-diagonal norm near its column's; a row or column whose partner is zero (the
-        # held input's row) is shrunk alone.
+        structured = _has_augmented_structure(M)
         for i in range(6):
             d[i] = 1.0
-        for _sweep in range(2):
-            for i in range(6):
-                r = 0.0
-                col = 0.0
-                for j in range(6):
-                    if j != i:
-                        r += abs(M[i, j]) * d[j]
-                        col += abs(M[j, i]) / d[j]
-                r /= d[i]
-                col *= d[i]
-                if r > 0.0 and col > 0.0:
-                    d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
-                elif col > _LONE_NORM:
-                    d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
-                elif r > _LONE_NORM:
-                    d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
+        if structured:
+            # The held input's column (its row is zero) shrunk alone; then q and theta together
+            # against the rest (alpha' = q, q' = M_alpha alpha: the plant's scales differ there).
+            col = abs(M[0, 5]) + abs(M[1, 5]) + abs(M[2, 5])
+            if col > _LONE_NORM:
+                d[5] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
+            r = abs(M[1, 0]) + abs(M[1, 3]) + abs(M[1, 4]) + abs(M[1, 5]) * d[5]
+            col = abs(M[0, 1])
+            if r > 0.0 and col > 0.0:
+                d[1] = d[2] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
+        else:
+            # Two sweeps of the Parlett-Reinsch iteration in powers of two; a row or column
+            # whose partner is zero is shrunk alone.
+            for _sweep in range(2):
+                for i in range(6):
+                    r = 0.0
+                    col = 0.0
+                    for j in range(6):
+                        if j != i:
+                            r += abs(M[i, j]) * d[j]
+                            col += abs(M[j, i]) / d[j]
+                    r /= d[i]
+                    col *= d[i]
+                    if r > 0.0 and col > 0.0:
+                        d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
+                    elif col > _LONE_NORM:
+                        d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
+                    elif r > _LONE_NORM:
+                        d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
         norm = 0.0
         for j in range(6):
             s = 0.0
@@ -163,29 +204,28 @@ def expm6_stack(Ms, out):
         squarings = 0
         if norm > 0.25:
             squarings = _pow2_exponent(norm / 0.25)
-        if squarings:
             for i in range(6):
                 for j in range(6):
                     X[i, j] = math.ldexp(X[i, j], -squarings)
-        _matmul6(X, X, X2)
-        _matmul6(X2, X, X3)
-        _matmul6(X2, X2, X4)
+        _matmul6(X, X, X2, structured)
+        _matmul6(X2, X, X3, structured)
+        _matmul6(X2, X2, X4, structured)
         for i in range(6):
             for j in range(6):
                 P[i, j] = c[9] * X[i, j] + c[10] * X2[i, j] + c[11] * X3[i, j] + c[12] * X4[i, j]
             P[i, i] += c[8]
-        _matmul6(X4, P, T)
+        _matmul6(X4, P, T, structured)
         for i in range(6):
             for j in range(6):
                 P[i, j] = c[5] * X[i, j] + c[6] * X2[i, j] + c[7] * X3[i, j] + T[i, j]
             P[i, i] += c[4]
-        _matmul6(X4, P, T)
+        _matmul6(X4, P, T, structured)
         for i in range(6):
             for j in range(6):
                 T[i, j] = c[1] * X[i, j] + c[2] * X2[i, j] + c[3] * X3[i, j] + T[i, j]
             T[i, i] += c[0]
         for _ in range(squarings):
-            _matmul6(T, T, P)
+            _matmul6(T, T, P, structured)
             for i in range(6):
                 for j in range(6):
                     T[i, j] = P[i, j]
@@ -203,8 +243,7 @@ MODE_BEGIN = 2  # environments in mask: t = 0 of the episode already in column i
 MODE_RESTART = 3  # environments in mask: the next episode from the pool (SAME_STEP autoreset)
 
 
-@nb.njit(cache=True, error_model="numpy")
-def advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, reward, term, trunc,
+def _advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, reward, term, trunc,
                  info):  # fmt: skip
     """One pass over the environments (``mode``: ``MODE_*``); returns ``(bad, pending, done,
     starving)``.
@@ -258,7 +297,7 @@ def advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewar
     pending = 0
     done = 0
     starving = 0
-    for i in range(N):
+    for i in nb.prange(N):  # a plain range on one thread
         # -- start an episode, or advance the plant -------------------------------------------
         at_reset = False
         if mode == MODE_FINISH:
@@ -280,10 +319,15 @@ def advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewar
                     starving += 1
             at_reset = True
         else:
-            u = min(max(np.float64(a[i]), -1.0), 1.0) * limit
+            # Clips written as selects: a policy's actions sit on the bounds unpredictably.
+            u = np.float64(a[i])
+            u = u if u > -1.0 else -1.0
+            u = (u if u < 1.0 else 1.0) * limit
             if du >= 0.0:
-                u_prev = S[S_U, i]
-                u = min(max(u, u_prev - du), u_prev + du)
+                lo = S[S_U, i] - du
+                hi = S[S_U, i] + du
+                u = u if u > lo else lo
+                u = u if u < hi else hi
             S[S_U, i] = u
             t0 = K[K_STEP, i] * dt
             if t0 + dt > E[morph_start_row, i] and t0 < E[morph_end_row, i]:
@@ -291,17 +335,21 @@ def advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewar
                 pending += 1
                 continue
             # Exact zero-order-hold step z <- Phi [z; u], summed in the order of advance_one.
+            # The exosystem rows of Phi are [0 0 0 c s 0] and [0 0 0 -s c 0] exactly (M is block
+            # triangular): their zero products add only signed zeros, so they are left out.
             z0 = S[S_Z, i]
             z1 = S[S_Z + 1, i]
             z2 = S[S_Z + 2, i]
             z3 = S[S_Z + 3, i]
             z4 = S[S_Z + 4, i]
-            for r in range(5):
+            for r in range(3):
                 p = phi + 6 * r
                 S[S_Z + r, i] = (
                     E[p, i] * z0 + E[p + 1, i] * z1 + E[p + 2, i] * z2 + E[p + 3, i] * z3
                     + E[p + 4, i] * z4 + E[p + 5, i] * u
                 )  # fmt: skip
+            S[S_Z + 3, i] = E[phi + 21, i] * z3 + E[phi + 22, i] * z4
+            S[S_Z + 4, i] = E[phi + 27, i] * z3 + E[phi + 28, i] * z4
         if at_reset:  # the state of HFVVectorEnv._reset_envs
             for r in range(5):
                 S[S_Z + r, i] = E[z0_row + r, i]
@@ -342,7 +390,9 @@ def advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewar
                 err = x - xc
                 obs[i, 6 + ch] = err * RAD_TO_DEG
                 err = abs(err)
-                tracking += math.exp(err * sharp) + max(0.0, 1.0 - err * wide)
+                ramp = 1.0 - err * wide
+                ramp = ramp if ramp > 0.0 else 0.0  # a select, not a branch: random actions
+                tracking += math.exp(err * sharp) + ramp  # put err on both sides of E_WIDE
             else:
                 obs[i, 6 + ch] = 0.0
             obs[i, 9 + ch] = 0.0 if at_reset else (x - S[S_XM_PREV + ch, i]) * rate_scale
@@ -382,3 +432,17 @@ def advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewar
             if not same_step:
                 flags[F_AUTORESET, i] = 1
     return 0, pending, done, starving
+
+
+def _variant(name: str, **options):
+    """A dispatcher of :func:`_advance_envs` under its own name (numba caches by name)."""
+    f = types.FunctionType(_advance_envs.__code__, _advance_envs.__globals__, name)
+    f.__qualname__ = name
+    f.__doc__ = _advance_envs.__doc__
+    return nb.njit(cache=True, error_model="numpy", **options)(f)
+
+
+#: The pass on one thread, and spread over ``numba.get_num_threads()`` threads (each
+#: environment's update touches only its own record: the results do not depend on the count).
+advance_envs = _variant("advance_envs")
+advance_envs_threaded = _variant("advance_envs_threaded", parallel=True)

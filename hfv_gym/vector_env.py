@@ -112,9 +112,11 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     Arguments are those of ``HFVEnv`` plus ``num_envs``, ``max_episode_steps`` (default: the
     scenario's duration over ``dt``) and ``autoreset_mode`` (Gymnasium's ``NEXT_STEP`` by default;
     ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as stable-baselines3 needs)
-    and ``backend`` (``"numba"``: the compiled step of :mod:`hfv_gym.compiled`; ``"numpy"``: array
-    operations; default: :func:`hfv_gym.backend.resolve`, numba when installed). ``info`` is a
-    dict of arrays with a leading ``num_envs`` axis (keys as in ``HFVEnv``).
+    ``backend`` (``"numba"``: the compiled step of :mod:`hfv_gym.compiled`; ``"numpy"``: array
+    operations; default: :func:`hfv_gym.backend.resolve`, numba when installed) and
+    ``num_threads`` (numba only: spread the step over this many threads; default one, the fair
+    comparison with single-threaded environments). ``info`` is a dict of arrays with a leading
+    ``num_envs`` axis (keys as in ``HFVEnv``).
     """
 
     def __init__(
@@ -134,6 +136,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
         backend: str | None = None,
+        num_threads: int = 1,
     ) -> None:
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -202,6 +205,11 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._refill_batch = max(1, N // 4)  # prefetch next episodes this many at a time
         self._kernels = backends.kernels(backend)
         self.backend = "numpy" if self._kernels is None else "numba"
+        if not (isinstance(num_threads, (int, np.integer)) and num_threads >= 1):
+            raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
+        if num_threads > 1 and self._kernels is None:
+            raise ValueError(f"num_threads = {num_threads} needs backend 'numba', got 'numpy'")
+        self.num_threads = int(num_threads)
         if self._kernels is not None:
             self._init_compiled()
 
@@ -516,7 +524,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     #: Prefetched episodes per sub-environment: the pool is refilled, in one batched build, when
     #: a sub-environment has used all of its own.
-    PREFETCH_DEPTH = 4
+    PREFETCH_DEPTH = 2
 
     def _init_compiled(self) -> None:
         """State of the compiled step: the layouts of :mod:`hfv_gym.compiled`."""
@@ -599,7 +607,15 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     def _advance(self, mode, mask, obs, reward, terminated, truncated, info, actions=None):
         """One call of :func:`hfv_gym.compiled.advance_envs` on this environment's state."""
-        return self._kernels.advance_envs(
+        kc = self._kernels
+        if self.num_threads > 1:
+            import numba
+
+            numba.set_num_threads(min(self.num_threads, numba.config.NUMBA_NUM_THREADS))
+            kernel = kc.advance_envs_threaded
+        else:
+            kernel = kc.advance_envs
+        return kernel(
             mode, self._no_actions if actions is None else actions, mask, self._E, self._pool,
             self._S, self._K, self._flags, self._nkey, self._cfg, self._lay, obs, reward,
             terminated, truncated, info,
