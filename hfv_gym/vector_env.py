@@ -68,9 +68,12 @@ class EpisodeTable:
         return E
 
     def build(self, config, draws: DrawBatch) -> np.ndarray:
-        """Columns for ``draws``: the exact one-step maps at dS = 0 (post-morph maps come later)."""
+        """Columns for ``draws``: the exact one-step maps at dS = 0 (post-morph maps come later).
+
+        The columns are the transposed view of an ``(n, F)`` array (``.T`` gives the records).
+        """
         n = len(draws)
-        E = np.empty((self.n_rows, n))
+        E = np.empty((n, self.n_rows)).T
         E[self.PHI] = episode_map(config, draws, 0.0).reshape(n, 30).T
         E[self.Z0] = initial_plant_states(draws).T
         E[self.MORPH_START] = draws.morph_time
@@ -542,7 +545,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._nkey = np.zeros(N, dtype=np.uint64)
         self._no_actions = np.zeros(N)
         self._no_mask = np.zeros(N, dtype=bool)
-        self._pool = np.zeros((self._Q, N, T.n_rows)).transpose(0, 2, 1)
+        self._pool_records = np.zeros((self._Q, N, T.n_rows))  # slot, environment, field
+        self._pool = self._pool_records.transpose(0, 2, 1)
         c = np.zeros(kc.N_CFG)
         c[kc.CFG_DT] = cfg.dt
         c[kc.CFG_LIMIT] = cfg.elevator_limit
@@ -579,7 +583,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             envs = np.repeat(np.arange(self.num_envs), count)
             offsets = np.cumsum(count) - count
             wanted = lo[envs] + (np.arange(total) - offsets[envs])
-            self._pool[wanted % self._Q, :, envs] = self._columns(envs, wanted).T
+            self._pool_records[wanted % self._Q, envs] = self._columns(envs, wanted).T
         np.maximum(built, hi, out=built)
 
     def _reset_compiled(self, reseeded: np.ndarray, forced: DrawBatch | None):
