@@ -86,30 +86,19 @@ def linear_model(
     """
     c = dynamic_coefficients(params, dS, inertia)
     gs = params.g / params.V * np.sin(np.asarray(d_mu, dtype=float))  # (g / V*) sin(mu*)
-    c, gs = _broadcast(c, gs)
-    zero, one = np.zeros_like(gs), np.ones_like(gs)
-    A = np.stack(
-        [
-            np.stack([-c.Y_alpha + gs, one, -gs], axis=-1),
-            np.stack(
-                [
-                    c.M_alpha - c.M_alphadot * (c.Y_alpha - gs),
-                    c.M_q + c.M_alphadot,
-                    -c.M_alphadot * gs,
-                ],
-                axis=-1,
-            ),
-            np.stack([zero, one, zero], axis=-1),
-        ],
-        axis=-2,
-    )
-    B = np.stack([-c.Y_delta_e, c.M_delta_e - c.M_alphadot * c.Y_delta_e, zero], axis=-1)[..., None]
+    shape = np.broadcast_shapes(np.shape(c.Y_alpha), np.shape(gs))
+    A = np.zeros(shape + (3, 3))
+    A[..., 0, 0] = -c.Y_alpha + gs
+    A[..., 0, 1] = 1.0
+    A[..., 0, 2] = -gs
+    A[..., 1, 0] = c.M_alpha - c.M_alphadot * (c.Y_alpha - gs)
+    A[..., 1, 1] = c.M_q + c.M_alphadot
+    A[..., 1, 2] = -c.M_alphadot * gs
+    A[..., 2, 1] = 1.0
+    B = np.zeros(shape + (3, 1))
+    B[..., 0, 0] = -c.Y_delta_e
+    B[..., 1, 0] = c.M_delta_e - c.M_alphadot * c.Y_delta_e
     return A, B
-
-
-def _broadcast(c: DynamicCoefficients, gs: np.ndarray) -> tuple[DynamicCoefficients, np.ndarray]:
-    arrays = np.broadcast_arrays(*c, gs)
-    return DynamicCoefficients(*arrays[:-1]), arrays[-1]
 
 
 def state_derivative(

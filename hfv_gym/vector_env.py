@@ -1,11 +1,18 @@
-"""A native batched ``gymnasium.vector.VectorEnv`` of ``HFV-v0``: numpy over environments.
+"""A native batched ``gymnasium.vector.VectorEnv`` of ``HFV-v0``, with two backends.
 
 Reached by ``gymnasium.make_vec("hfv_gym/HFV-v0", num_envs=N, vectorization_mode=
-"vector_entry_point")``. The arrays are feature-major (``(5, N)`` plant states, ``(5, 6, N)``
-one-step maps) so every operation runs over contiguous rows of N environments. Sub-environment
-``i`` reset with seed ``s + i`` follows the same trajectory as ``HFVEnv`` reset with that seed:
-both draw the episode from the same generator stream and step with the same exact maps
-(:func:`hfv_gym.core.episode_maps`, :func:`hfv_gym.integration.morph_step`).
+"vector_entry_point")``. Sub-environment ``i`` reset with seed ``s + i`` follows the same
+trajectory as ``HFVEnv`` reset with that seed: both draw the episode from the same counter-based
+stream and step with the same exact maps (:func:`hfv_gym.core.episode_map`,
+:func:`hfv_gym.integration.morph_step`).
+
+- ``backend="numpy"``: array operations over feature-major arrays (``(5, N)`` plant states,
+  ``(5, 6, N)`` one-step maps), every operation over contiguous rows of N environments.
+- ``backend="numba"`` (the default when numba is installed): one compiled pass over the
+  environments per step (:mod:`hfv_gym.compiled`) on env-major records, the numpy path's
+  arithmetic in the same order; the rare morph step is still integrated by ``morph_step``.
+  Episodes are prefetched ``PREFETCH_DEPTH`` deep per environment and built in batches when
+  some environment has used its own, so an autoreset is a record copy inside the pass.
 """
 
 from __future__ import annotations
