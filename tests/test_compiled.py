@@ -111,3 +111,26 @@ def test_backend_choice_is_validated():
 def test_import_hfv_gym_does_not_import_numba():
     code = "import hfv_gym, hfv_gym.env, hfv_gym.vector_env, sys; assert 'numba' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_threaded_step_gives_the_serial_results():
+    """Each environment's update touches only its own record: the thread count cannot matter."""
+    n = 64
+    envs = [HFVVectorEnv(num_envs=n, scenario="train", backend="numba", num_threads=t)
+            for t in (1, 2)]  # fmt: skip
+    rng = np.random.default_rng(2)
+    for e in envs:
+        e.reset(seed=9)
+    for _ in range(300):
+        a = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
+        (o1, r1, t1, u1, i1), (o2, r2, t2, u2, i2) = (e.step(a) for e in envs)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+        assert np.array_equal(t1, t2) and np.array_equal(u1, u2)
+        assert np.array_equal(i1["state"], i2["state"])
+
+
+def test_num_threads_is_validated():
+    with pytest.raises(ValueError, match="num_threads"):
+        HFVVectorEnv(num_envs=2, num_threads=0)
+    with pytest.raises(ValueError, match="numba"):
+        HFVVectorEnv(num_envs=2, backend="numpy", num_threads=2)
