@@ -42,6 +42,12 @@ def test_noise_stream_is_bit_identical_to_hfv_gym_streams():
     expected = streams.noise_keys(keys, episodes)
     got = [compiled.noise_key(int(k), int(e)) for k, e in zip(keys, episodes)]
     assert [int(v) for v in got] == [int(v) for v in expected]
+    steps = np.array([0, 1, 17, 1999])
+    for key in expected:
+        ref = streams.normals(np.full(len(steps), key, dtype=np.uint64), steps)
+        for j, k in enumerate(steps):
+            h_step = np.uint64(compiled._mix(np.uint64(key) ^ (np.uint64(k) + compiled._GOLDEN)))
+            assert [compiled._normal(h_step, ch) for ch in range(3)] == ref[j].tolist()
 
 
 @pytest.mark.parametrize("scenario", ["paper-hybrid", "train", "heldout"])
