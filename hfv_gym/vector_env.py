@@ -121,7 +121,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     Arguments are those of ``HFVEnv`` plus ``num_envs``, ``max_episode_steps`` (default: the
     scenario's duration over ``dt``) and ``autoreset_mode`` (Gymnasium's ``NEXT_STEP`` by default;
-    ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as stable-baselines3 needs)
+    ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as stable-baselines3 needs),
     ``backend`` (``"numba"``: the compiled step of :mod:`hfv_gym.compiled`; ``"numpy"``: array
     operations; default: :func:`hfv_gym.backend.resolve`, numba when installed) and
     ``num_threads`` (numba only: spread the step over this many threads; default one, the fair
@@ -178,22 +178,36 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.render_mode = None
 
-        N = self.num_envs
         scenario = self.config.scenario
-        tracked = scenario.tracked
-        self._tracked_indices = tuple(i for i in (0, 1, 2) if tracked[i])
+        self._tracked_indices = tuple(i for i in (0, 1, 2) if scenario.tracked[i])
+        self._noisy = scenario.sensor_noise.high > 0
+        self._seeded = False
+        self._table = EpisodeTable(scenario.max_commands)
+        self._kernels = backends.kernels(backend)
+        self.backend = "numpy" if self._kernels is None else "numba"
+        if not (isinstance(num_threads, (int, np.integer)) and num_threads >= 1):
+            raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
+        if num_threads > 1 and self._kernels is None:
+            raise ValueError(f"num_threads = {num_threads} needs backend 'numba', got 'numpy'")
+        self.num_threads = int(num_threads)
+        if self._kernels is None:
+            self._init_numpy()
+        else:
+            self._init_compiled()
+
+    def _init_numpy(self) -> None:
+        """State of the numpy step: feature-major arrays, one column per sub-environment."""
+        N, tracked = self.num_envs, self.config.scenario.tracked
         self._keys = np.zeros(N, dtype=np.int64)  # stream key of each sub-environment
         self._episodes = np.zeros(N, dtype=np.int64)  # episode counter since its last seeding
-        self._seeded = False
         # Per-episode constants, one column per sub-environment (EpisodeTable): the running
         # episodes' and, prefetched, each sub-environment's next one, so an autoreset is a copy.
-        self._table = EpisodeTable(scenario.max_commands)
         self._E = self._table.empty(N)
         self._next_E = self._table.empty(N)
         self._next_ready = np.zeros(N, dtype=bool)
         self._consumed = np.zeros(N, dtype=bool)  # autoreset since the last prefetch
         self._Phi = self._E[self._table.PHI].reshape(5, 6, N)  # a view: columns follow resets
-        # Feature-major arrays; arrays handed out in info are replaced, never written in place.
+        # Arrays handed out in info are replaced, never written in place.
         self._z = np.zeros((5, N))
         self._k = np.zeros(N, dtype=np.int64)
         self._u = np.zeros(N)
@@ -201,7 +215,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._dS = np.zeros(N)
         self._x_c = np.zeros((3, N))
         self._next_cmd_time = np.full(N, np.inf)
-        self._noisy = scenario.sensor_noise.high > 0
         self._noise_keys = np.zeros(N, dtype=np.uint64)
         self._noise_std = np.zeros((3, N))
         self._x_meas_prev = np.zeros((3, N))
@@ -213,15 +226,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._zu = np.zeros((6, N))
         self._next_event = 0.0  # earliest pending command or morph time over all envs
         self._refill_batch = max(1, N // 4)  # prefetch next episodes this many at a time
-        self._kernels = backends.kernels(backend)
-        self.backend = "numpy" if self._kernels is None else "numba"
-        if not (isinstance(num_threads, (int, np.integer)) and num_threads >= 1):
-            raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
-        if num_threads > 1 and self._kernels is None:
-            raise ValueError(f"num_threads = {num_threads} needs backend 'numba', got 'numpy'")
-        self.num_threads = int(num_threads)
-        if self._kernels is not None:
-            self._init_compiled()
 
     def design_model(self) -> DesignModel:
         """The nominal design model for classical controllers (no hidden draw)."""
@@ -635,9 +639,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     def _step_compiled(self, actions):
         kc, N = self._kernels, self.num_envs
         a = np.asarray(actions)
-        if a.dtype.kind != "f" or a.size != N or a.shape not in ((N, 1), (N,)):
+        if a.dtype not in _KERNEL_DTYPES or a.shape not in ((N, 1), (N,)):
             a = validate_action(actions, N)  # raises for a wrong shape or non-numeric entries
-        a = a.reshape(N)
+        a = np.ascontiguousarray(a.reshape(N))  # the layout the kernel is compiled for
         obs, reward, terminated, truncated, info = self._outputs()
         out = (obs, reward, terminated, truncated, info)
         bad, pending, done, starving = self._advance(kc.MODE_STEP, self._no_mask, *out, a)
@@ -680,6 +684,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             "inertia": buffer[:, kc.I_INERTIA],
             "d_mu": buffer[:, kc.I_D_MU],
         }
+
+
+_KERNEL_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))  # compiled action types
 
 
 def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
