@@ -42,6 +42,14 @@ def _stamp(fig, meta: dict, extra: str = "") -> None:
     fig.text(0.005, 0.003, text, fontsize=6, color="0.4", ha="left", va="bottom")
 
 
+def _save(fig, path: Path, meta: dict, rect: tuple[float, float, float, float]) -> None:
+    """Lay out within ``rect``, stamp the provenance, write ``path`` and free the figure."""
+    fig.tight_layout(rect=rect)
+    _stamp(fig, meta)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _policies_for(traces, scenario):
     return [p for (s, p) in traces if s == scenario]
 
@@ -98,10 +106,7 @@ def fig_states(
         bbox_to_anchor=(0.5, 0.015),
     )
     fig.suptitle(f"{title} — {scenario}, seed {int(tr['seed'])}")
-    fig.tight_layout(rect=(0, 0.07, 1, 0.97))
-    _stamp(fig, meta)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, meta, rect=(0, 0.07, 1, 0.97))
     return True
 
 
@@ -147,10 +152,7 @@ def fig_disturbance(path: Path, traces, scenario: str, meta: dict) -> bool:
         f"Disturbance and its estimate — {scenario}, seed {int(tr0['seed'])} "
         "(estimates are lumped: they include model mismatch)"
     )
-    fig.tight_layout(rect=(0, 0.02, 1, 0.97))
-    _stamp(fig, meta)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, meta, rect=(0, 0.02, 1, 0.97))
     return True
 
 
@@ -200,10 +202,7 @@ def fig_envelope(path: Path, df, sweep: dict, meta: dict) -> bool:
     )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
-    _stamp(fig, meta)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, meta, rect=(0, 0.03, 1, 1))
     return True
 
 

@@ -154,6 +154,11 @@ def _cell(summary: pd.DataFrame, scenario, policy, channel, metric) -> pd.Series
     return None if m.empty else m.iloc[0]
 
 
+def _row(cells) -> str:
+    """One markdown table row."""
+    return "| " + " | ".join(cells) + " |"
+
+
 def fmt(v: float, digits: int = 3) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "n/a"
@@ -235,7 +240,7 @@ def scenario_lines(summary: pd.DataFrame, skip: str = HEADLINE_SCENARIO) -> str:
     lines = [
         "Median theta IAE (rad s) per scenario; `(k/n lost)` where episodes lost control:",
         "",
-        "| scenario | " + " | ".join(policies) + " |",
+        _row(["scenario", *policies]),
         "|---" * (len(policies) + 1) + "|",
     ]
     for scenario in scenarios:
@@ -248,7 +253,7 @@ def scenario_lines(summary: pd.DataFrame, skip: str = HEADLINE_SCENARIO) -> str:
                 continue
             lost = int(round(loc["mean"] * loc["n"])) if loc is not None else 0
             cells.append(fmt(iae["median"]) + (f" ({lost}/{loc['n']} lost)" if lost else ""))
-        lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
+        lines.append(_row([scenario, *cells]))
     return "\n".join(lines)
 
 
@@ -293,7 +298,7 @@ def table4_markdown(df: pd.DataFrame) -> str:
     cols = list(PAPER_TABLE4)
     ours_cols = [p for p in ("ndi-nominal", "ndi-hybrid", REFERENCE_POLICY) if p in ours]
     header = ["indicator"] + [f"paper: {c}" for c in cols] + [f"ours: {p}" for p in ours_cols]
-    lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    lines = [_row(header), "|---" * len(header) + "|"]
     for r in TABLE4_ROWS:
         cells = [r]
         for c in cols:
@@ -306,7 +311,7 @@ def table4_markdown(df: pd.DataFrame) -> str:
         for p in ours_cols:
             v = ours[p][r]
             cells.append(fmt(v, 3) + (" %" if r.startswith("O") and not math.isnan(v) else ""))
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append(_row(cells))
     return "\n".join(lines)
 
 
@@ -326,7 +331,7 @@ def key_metrics_table(summary: pd.DataFrame, scenario: str) -> str:
         ("episode", "loss_of_control"),
     ]
     header = ["policy"] + [f"{c} {m}" for c, m in columns]
-    lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    lines = [_row(header), "|---" * len(header) + "|"]
     for policy in policy_order(summary):
         cells = [policy]
         present = False
@@ -343,7 +348,7 @@ def key_metrics_table(summary: pd.DataFrame, scenario: str) -> str:
                     f"{fmt(x['median'])} [{fmt(x['median_lo'], 2)}, {fmt(x['median_hi'], 2)}]"
                 )
         if present:
-            lines.append("| " + " | ".join(cells) + " |")
+            lines.append(_row(cells))
     return "\n".join(lines)
 
 
@@ -361,7 +366,7 @@ def paired_markdown(paired: pd.DataFrame, scenario: str = HEADLINE_SCENARIO) -> 
         ("elevator", "control_tv"),
     ]
     header = ["policy"] + [f"{c} {m}" for c, m in metrics]
-    lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    lines = [_row(header), "|---" * len(header) + "|"]
     for policy in dict.fromkeys(p.policy):
         cells = [policy]
         for c, m in metrics:
@@ -374,7 +379,7 @@ def paired_markdown(paired: pd.DataFrame, scenario: str = HEADLINE_SCENARIO) -> 
                 f"{fmt(x['median'])} [{fmt(x['median_lo'], 2)}, {fmt(x['median_hi'], 2)}], "
                 f"P={x['p_improvement']:.2f}"
             )
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append(_row(cells))
     return "\n".join(lines)
 
 

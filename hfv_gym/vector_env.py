@@ -544,6 +544,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         """State of the compiled step: the layouts of :mod:`hfv_gym.compiled`."""
         kc, N, cfg, T = self._kernels, self.num_envs, self.config, self._table
         self._Q = self.PREFETCH_DEPTH
+        threaded = self.num_threads > 1
+        self._kernel = kc.advance_envs_threaded if threaded else kc.advance_envs
         # Indexed [row, env] like the numpy path's arrays but stored env-major (transposed
         # views): the kernel then reads each environment's record from one place in memory.
         self._S = np.zeros((N, kc.N_S)).T
@@ -622,15 +624,10 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     def _advance(self, mode, mask, obs, reward, terminated, truncated, info, actions=None):
         """One call of :func:`hfv_gym.compiled.advance_envs` on this environment's state."""
-        kc = self._kernels
-        if self.num_threads > 1:
-            import numba
-
-            numba.set_num_threads(min(self.num_threads, numba.config.NUMBA_NUM_THREADS))
-            kernel = kc.advance_envs_threaded
-        else:
-            kernel = kc.advance_envs
-        return kernel(
+        if self.num_threads > 1:  # numba's thread count is global: set it for this call
+            nb = self._kernels.nb
+            nb.set_num_threads(min(self.num_threads, nb.config.NUMBA_NUM_THREADS))
+        return self._kernel(
             mode, self._no_actions if actions is None else actions, mask, self._E, self._pool,
             self._S, self._K, self._flags, self._nkey, self._cfg, self._lay, obs, reward,
             terminated, truncated, info,
