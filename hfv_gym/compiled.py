@@ -142,96 +142,147 @@ def _has_augmented_structure(M):
     return True
 
 
+@nb.njit(cache=True, inline="always")
+def _expm_scratch():
+    """Work arrays of :func:`_expm6`: X, X2, X3, X4, P, T (6x6) and the balancing d (6)."""
+    return (np.zeros((6, 6)), np.zeros((6, 6)), np.zeros((6, 6)), np.zeros((6, 6)),
+            np.zeros((6, 6)), np.zeros((6, 6)), np.empty(6))  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always")
+def _expm6(M, out, rows, X, X2, X3, X4, P, T, d):
+    """``out[:rows] = expm(M)[:rows]`` for one 6x6 ``M``: the algorithm of
+    :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, scaling to
+    a 1-norm <= 1/4, squaring), with two additions. ``M`` is first balanced by a diagonal
+    similarity ``D^-1 M D`` of powers of two (exact in floating point), which for the plant's
+    maps brings the 1-norm from ~4 (the elevator column) to ~0.2 and so saves about four
+    squarings; and a matrix with the augmented matrix's zero pattern is multiplied without its
+    structural zeros. Both depend on ``M`` alone. The other arguments are work arrays.
+    """
+    c = _TAYLOR
+    structured = _has_augmented_structure(M)
+    for i in range(6):
+        d[i] = 1.0
+    if structured:
+        # The held input's column (its row is zero) shrunk alone; then q and theta together
+        # against the rest (alpha' = q, q' = M_alpha alpha: the plant's scales differ there).
+        col = abs(M[0, 5]) + abs(M[1, 5]) + abs(M[2, 5])
+        if col > _LONE_NORM:
+            d[5] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
+        r = abs(M[1, 0]) + abs(M[1, 3]) + abs(M[1, 4]) + abs(M[1, 5]) * d[5]
+        col = abs(M[0, 1])
+        if r > 0.0 and col > 0.0:
+            d[1] = d[2] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
+    else:
+        # Two sweeps of the Parlett-Reinsch iteration in powers of two; a row or column whose
+        # partner is zero is shrunk alone.
+        for _sweep in range(2):
+            for i in range(6):
+                r = 0.0
+                col = 0.0
+                for j in range(6):
+                    if j != i:
+                        r += abs(M[i, j]) * d[j]
+                        col += abs(M[j, i]) / d[j]
+                r /= d[i]
+                col *= d[i]
+                if r > 0.0 and col > 0.0:
+                    d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
+                elif col > _LONE_NORM:
+                    d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
+                elif r > _LONE_NORM:
+                    d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
+    norm = 0.0
+    for j in range(6):
+        s = 0.0
+        for i in range(6):
+            X[i, j] = M[i, j] * (d[j] / d[i])
+            s += abs(X[i, j])
+        norm = max(norm, s)
+    squarings = 0
+    if norm > 0.25:
+        squarings = _pow2_exponent(norm / 0.25)
+        for i in range(6):
+            for j in range(6):
+                X[i, j] = math.ldexp(X[i, j], -squarings)
+    _matmul6(X, X, X2, structured)
+    _matmul6(X2, X, X3, structured)
+    _matmul6(X2, X2, X4, structured)
+    for i in range(6):
+        for j in range(6):
+            P[i, j] = c[9] * X[i, j] + c[10] * X2[i, j] + c[11] * X3[i, j] + c[12] * X4[i, j]
+        P[i, i] += c[8]
+    _matmul6(X4, P, T, structured)
+    for i in range(6):
+        for j in range(6):
+            P[i, j] = c[5] * X[i, j] + c[6] * X2[i, j] + c[7] * X3[i, j] + T[i, j]
+        P[i, i] += c[4]
+    _matmul6(X4, P, T, structured)
+    for i in range(6):
+        for j in range(6):
+            T[i, j] = c[1] * X[i, j] + c[2] * X2[i, j] + c[3] * X3[i, j] + T[i, j]
+        T[i, i] += c[0]
+    for _ in range(squarings):
+        _matmul6(T, T, P, structured)
+        for i in range(6):
+            for j in range(6):
+                T[i, j] = P[i, j]
+    for i in range(rows):
+        for j in range(6):
+            out[i, j] = T[i, j] * (d[i] / d[j])
+
+
 @nb.njit(cache=True)
 def expm6_stack(Ms, out):
-    """``out[b] = expm(Ms[b])`` for a stack of 6x6 matrices ``(n_b, 6, 6)``: the algorithm of
-    :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, per-matrix
-    scaling to a 1-norm <= 1/4, squaring), with two additions. Each matrix is first balanced by
-    a diagonal similarity ``D^-1 M D`` of powers of two (exact in floating point), which for the
-    plant's maps brings the 1-norm from ~4 (the elevator column) to ~0.2 and so saves about four
-    squarings; and a matrix with the augmented matrix's zero pattern is multiplied without its
-    structural zeros. Both depend on the matrix alone: no matrix depends on the rest of the stack.
-    """
-    X = np.zeros((6, 6))
-    X2 = np.zeros((6, 6))
-    X3 = np.zeros((6, 6))
-    X4 = np.zeros((6, 6))
-    P = np.zeros((6, 6))
-    T = np.zeros((6, 6))
-    d = np.empty(6)
-    c = _TAYLOR
+    """``out[b] = expm(Ms[b])`` for a stack of 6x6 matrices ``(n_b, 6, 6)`` (:func:`_expm6`)."""
+    X, X2, X3, X4, P, T, d = _expm_scratch()
     for b in range(Ms.shape[0]):
-        M = Ms[b]
-        structured = _has_augmented_structure(M)
-        for i in range(6):
-            d[i] = 1.0
-        if structured:
-            # The held input's column (its row is zero) shrunk alone; then q and theta together
-            # against the rest (alpha' = q, q' = M_alpha alpha: the plant's scales differ there).
-            col = abs(M[0, 5]) + abs(M[1, 5]) + abs(M[2, 5])
-            if col > _LONE_NORM:
-                d[5] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
-            r = abs(M[1, 0]) + abs(M[1, 3]) + abs(M[1, 4]) + abs(M[1, 5]) * d[5]
-            col = abs(M[0, 1])
-            if r > 0.0 and col > 0.0:
-                d[1] = d[2] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
-        else:
-            # Two sweeps of the Parlett-Reinsch iteration in powers of two; a row or column
-            # whose partner is zero is shrunk alone.
-            for _sweep in range(2):
-                for i in range(6):
-                    r = 0.0
-                    col = 0.0
-                    for j in range(6):
-                        if j != i:
-                            r += abs(M[i, j]) * d[j]
-                            col += abs(M[j, i]) / d[j]
-                    r /= d[i]
-                    col *= d[i]
-                    if r > 0.0 and col > 0.0:
-                        d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
-                    elif col > _LONE_NORM:
-                        d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
-                    elif r > _LONE_NORM:
-                        d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
-        norm = 0.0
-        for j in range(6):
-            s = 0.0
-            for i in range(6):
-                X[i, j] = M[i, j] * (d[j] / d[i])
-                s += abs(X[i, j])
-            norm = max(norm, s)
-        squarings = 0
-        if norm > 0.25:
-            squarings = _pow2_exponent(norm / 0.25)
-            for i in range(6):
-                for j in range(6):
-                    X[i, j] = math.ldexp(X[i, j], -squarings)
-        _matmul6(X, X, X2, structured)
-        _matmul6(X2, X, X3, structured)
-        _matmul6(X2, X2, X4, structured)
-        for i in range(6):
-            for j in range(6):
-                P[i, j] = c[9] * X[i, j] + c[10] * X2[i, j] + c[11] * X3[i, j] + c[12] * X4[i, j]
-            P[i, i] += c[8]
-        _matmul6(X4, P, T, structured)
-        for i in range(6):
-            for j in range(6):
-                P[i, j] = c[5] * X[i, j] + c[6] * X2[i, j] + c[7] * X3[i, j] + T[i, j]
-            P[i, i] += c[4]
-        _matmul6(X4, P, T, structured)
-        for i in range(6):
-            for j in range(6):
-                T[i, j] = c[1] * X[i, j] + c[2] * X2[i, j] + c[3] * X3[i, j] + T[i, j]
-            T[i, i] += c[0]
-        for _ in range(squarings):
-            _matmul6(T, T, P, structured)
-            for i in range(6):
-                for j in range(6):
-                    T[i, j] = P[i, j]
-        for i in range(6):
-            for j in range(6):
-                out[b, i, j] = T[i, j] * (d[i] / d[j])
+        _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d)
+
+
+#: Maps per parallel chunk: each chunk allocates its own work arrays once.
+ZOH_CHUNK = 64
+
+
+def _zoh_maps(A, B, amplitude, omega, dt, out):
+    """``out[b] = zoh_transition(...)[b]`` (``(n, 5, 6)``, any strides) from ``A`` ``(n, 3, 3)``,
+    ``B`` ``(n, 3, 1)``, ``amplitude`` ``(n, 3)``, ``omega`` ``(n,)``: the augmented matrix of
+    :func:`hfv_gym.integration.augmented_matrix` times ``dt``, entry by entry, then
+    :func:`_expm6`; written straight into ``out`` (rows of the episode table)."""
+    n = A.shape[0]
+    for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
+        M = np.zeros((6, 6))
+        X, X2, X3, X4, P, T, d = _expm_scratch()
+        for b in range(chunk * ZOH_CHUNK, min(n, (chunk + 1) * ZOH_CHUNK)):
+            for i in range(3):
+                for j in range(3):
+                    M[i, j] = A[b, i, j] * dt
+                M[i, 3] = amplitude[b, i] * dt
+                M[i, 5] = B[b, i, 0] * dt
+            M[3, 4] = omega[b] * dt
+            M[4, 3] = -omega[b] * dt
+            _expm6(M, out[b], 5, X, X2, X3, X4, P, T, d)
+
+
+def _compiled(func, name: str, **options):
+    """``func`` compiled under its own ``name`` (numba caches by name: one entry per variant)."""
+    f = types.FunctionType(func.__code__, func.__globals__, name)
+    f.__qualname__ = name
+    f.__doc__ = func.__doc__
+    return nb.njit(cache=True, **options)(f)
+
+
+#: The maps on one thread, and over ``numba.get_num_threads()`` threads (each map depends on its
+#: own inputs alone: the same results).
+zoh_maps = _compiled(_zoh_maps, "zoh_maps")
+zoh_maps_threaded = _compiled(_zoh_maps, "zoh_maps_threaded", parallel=True)
+
+
+def zoh(A, B, amplitude, omega, dt, out):
+    """:func:`zoh_maps`, spread over numba's threads when there are two chunks for each."""
+    threads = nb.get_num_threads()
+    maps = zoh_maps_threaded if threads > 1 and A.shape[0] >= 2 * ZOH_CHUNK * threads else zoh_maps
+    maps(A, B, amplitude, omega, dt, out)
 
 
 # -- the vector environment's step -------------------------------------------------------------
@@ -434,15 +485,9 @@ def _advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewa
     return 0, pending, done, starving
 
 
-def _variant(name: str, **options):
-    """A dispatcher of :func:`_advance_envs` under its own name (numba caches by name)."""
-    f = types.FunctionType(_advance_envs.__code__, _advance_envs.__globals__, name)
-    f.__qualname__ = name
-    f.__doc__ = _advance_envs.__doc__
-    return nb.njit(cache=True, error_model="numpy", **options)(f)
-
-
 #: The pass on one thread, and spread over ``numba.get_num_threads()`` threads (each
 #: environment's update touches only its own record: the results do not depend on the count).
-advance_envs = _variant("advance_envs")
-advance_envs_threaded = _variant("advance_envs_threaded", parallel=True)
+advance_envs = _compiled(_advance_envs, "advance_envs", error_model="numpy")
+advance_envs_threaded = _compiled(
+    _advance_envs, "advance_envs_threaded", error_model="numpy", parallel=True
+)

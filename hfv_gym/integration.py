@@ -115,9 +115,28 @@ def advance_one(rows: list[list[float]], z: list[float], u: float) -> list[float
     return [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 + r[4] * z4 + r[5] * u for r in rows]
 
 
-def zoh_transition(A, B, amplitude, omega, dt: float) -> np.ndarray:
-    """Exact one-step map ``Phi`` (``(..., 5, 6)``) for constant ``A``, ``B`` over ``dt`` s."""
-    return expm_batched(augmented_matrix(A, B, amplitude, omega) * dt)[..., :N_Z, :]
+def zoh_transition(A, B, amplitude, omega, dt: float, out=None) -> np.ndarray:
+    """Exact one-step map ``Phi`` (``(..., 5, 6)``) for constant ``A``, ``B`` over ``dt`` s.
+
+    ``out``: an ``(n, 5, 6)`` array (or view, such as rows of a table) to write the maps into.
+    With numba, a batch ``(n, 3, 3)`` goes through :func:`hfv_gym.compiled.zoh_maps`: the same
+    augmented matrix and the same exponential as below, without the intermediate arrays.
+    """
+    compiled = backend.kernels()
+    if compiled is not None and np.ndim(A) == 3:
+        n = len(A)
+        out = np.empty((n, N_Z, 6)) if out is None else out
+        compiled.zoh(
+            np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B, dtype=float),
+            np.ascontiguousarray(np.broadcast_to(amplitude, (n, 3)), dtype=float),
+            np.ascontiguousarray(np.broadcast_to(omega, (n,)), dtype=float), float(dt), out,
+        )  # fmt: skip
+        return out
+    Phi = expm_batched(augmented_matrix(A, B, amplitude, omega) * dt)[..., :N_Z, :]
+    if out is None:
+        return Phi
+    out[...] = Phi
+    return out
 
 
 def exosystem_state(t, omega, phase) -> np.ndarray:

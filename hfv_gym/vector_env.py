@@ -80,8 +80,9 @@ class EpisodeTable:
         The columns are the transposed view of an ``(n, F)`` array (``.T`` gives the records).
         """
         n = len(draws)
-        E = np.empty((n, self.n_rows)).T
-        E[self.PHI] = episode_map(config, draws, 0.0).reshape(n, 30).T
+        records = np.empty((n, self.n_rows))
+        episode_map(config, draws, 0.0, out=records[:, self.PHI].reshape(n, 5, 6))
+        E = records.T
         E[self.Z0] = initial_plant_states(draws).T
         E[self.MORPH_START] = draws.morph_time
         E[self.MORPH_END] = draws.morph_time + MORPH_SETTLED / config.morph_rate
@@ -577,6 +578,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         c[kc.CFG_M] = T.M
         c[kc.CFG_E_SHARP], c[kc.CFG_E_WIDE] = E_SHARP, E_WIDE
         c[kc.CFG_W_ACTION], c[kc.CFG_W_SLEW] = W_ACTION, W_SLEW
+        self._threads = min(self.num_threads, kc.nb.config.NUMBA_NUM_THREADS)
         self._cfg = c
         self._lay = np.array(
             [T.PHI.start, T.Z0.start, T.MORPH_START, T.MORPH_END, T.DS0, T.AMP.start, T.INERTIA,
@@ -587,6 +589,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         """Build episodes ``episodes + first`` .. ``episodes + last`` of every sub-environment
         that lacks them into the pool, in one batch (episode ``e`` goes to slot ``e % Q``)."""
         kc, K = self._kernels, self._K
+        kc.nb.set_num_threads(self._threads)  # for the maps (numba's count, not ours)
         episodes, built = K[kc.K_EPISODE], K[kc.K_BUILT]
         lo = np.maximum(built + 1, episodes + first)
         hi = episodes + last
@@ -624,9 +627,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     def _advance(self, mode, mask, obs, reward, terminated, truncated, info, actions=None):
         """One call of :func:`hfv_gym.compiled.advance_envs` on this environment's state."""
-        if self.num_threads > 1:  # numba's thread count is global: set it for this call
-            nb = self._kernels.nb
-            nb.set_num_threads(min(self.num_threads, nb.config.NUMBA_NUM_THREADS))
+        if self._threads > 1:  # numba's thread count is per calling thread: set it each call
+            self._kernels.nb.set_num_threads(self._threads)
         return self._kernel(
             mode, self._no_actions if actions is None else actions, mask, self._E, self._pool,
             self._S, self._K, self._flags, self._nkey, self._cfg, self._lay, obs, reward,

@@ -10,7 +10,7 @@ from conftest import stabilising_action
 
 import hfv_gym
 from hfv_gym import backend, streams
-from hfv_gym.integration import augmented_matrix
+from hfv_gym.integration import augmented_matrix, zoh_transition
 from hfv_gym.plant import linear_model
 from hfv_gym.vector_env import HFVVectorEnv
 
@@ -35,6 +35,26 @@ def test_expm6_matches_scipy_on_plant_maps_and_general_matrices():
     zero = np.zeros((1, 6, 6))
     compiled.expm6_stack(zero, out[:1])
     assert np.array_equal(out[0], np.eye(6))
+
+
+def test_zoh_maps_are_the_exponential_of_the_augmented_matrix_written_in_place():
+    """The fused maps (zoh_transition with numba) equal expm6_stack on the augmented matrix
+    bit for bit, on one thread or two, written into a strided view (rows of a table)."""
+    p = hfv_gym.make_params()
+    rng = np.random.default_rng(1)
+    n, dt = 1000, 0.01
+    A, B = linear_model(p, rng.uniform(-p.dS_max, p.dS_max, n), p.Iy0 * rng.uniform(0.6, 1.4, n),
+                        rng.uniform(-0.02, 0.02, n))  # fmt: skip
+    amplitude, omega = rng.uniform(-0.15, 0.15, (n, 3)), rng.uniform(0.5, 3, n)
+    M = augmented_matrix(A, B, amplitude, omega) * dt
+    expected = np.empty_like(M)
+    compiled.expm6_stack(M, expected)
+    for maps in (compiled.zoh_maps, compiled.zoh_maps_threaded):
+        records = np.full((n, 40), np.nan)
+        maps(A, B, amplitude, omega, dt, records[:, 3:33].reshape(n, 5, 6))
+        assert np.array_equal(records[:, 3:33].reshape(n, 5, 6), expected[:, :5])
+        assert np.isnan(records[:, :3]).all() and np.isnan(records[:, 33:]).all()
+    assert np.array_equal(zoh_transition(A, B, amplitude, omega, dt), expected[:, :5])
 
 
 def test_noise_stream_is_bit_identical_to_hfv_gym_streams():
