@@ -4,8 +4,10 @@ Two protocols for the vector environment: random actions (the usual throughput m
 environments crash and autoreset every few dozen steps, so the cost of starting an episode, an
 exact matrix exponential per episode here, weighs heavily) and a stabilising feedback that keeps
 episodes long (the policy is not timed), which measures the stepping itself. With random
-actions the vector environment is timed on both backends of :mod:`hfv_gym.backend`: the default
-(numba's compiled step when installed) is judged against the goal, the numpy one is reported.
+actions the vector environment is timed in three configurations: the default (numba's compiled
+step when installed, on every core from ``HFVVectorEnv.THREADS_FROM_NUM_ENVS`` sub-environments
+on) is judged against the goal; the compiled step on one core, the fair match for CartPole's
+single-threaded numpy step, and the numpy backend are reported beside it.
 
 Every figure is a record ``{"figure", "unit", "ours", "anchor_name", "anchor", "ratio", "goal"}``
 with ``ratio = ours / anchor``. Our environment and its anchor are timed alternately in the same
@@ -26,6 +28,7 @@ import numpy as np
 import hfv_gym
 from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.perf_record import perf_record
+from hfv_gym.vector_env import HFVVectorEnv
 
 Record = dict
 
@@ -107,7 +110,7 @@ def _best_pair(
     quick: bool,
     measure,
     backend: str = "auto",
-    num_threads: int = 1,
+    num_threads: int | None = None,
 ) -> tuple[float, float]:
     """Best of ``repeats`` alternating rounds for our vector env and CartPole's, ``N = n``."""
     steps = max(100 if quick else 300, (50_000 if quick else 400_000) // n)
@@ -130,6 +133,11 @@ def _best_pair(
     return ours, anchor
 
 
+def _threads_used(n: int, backend: str, threads: int | None) -> int:
+    """The thread count the vector env picks for this configuration (built, not reset)."""
+    return HFVVectorEnv(num_envs=n, backend=backend, num_threads=threads).num_threads
+
+
 def env_figures(
     scenario: str = "paper-hybrid", repeats: int = 3, quick: bool = False
 ) -> list[Record]:
@@ -148,27 +156,26 @@ def env_figures(
                "Pendulum-v1 via gymnasium.make", anchor_single, "<= 1.0"),
     ]  # fmt: skip
     compiled = resolve_backend() == "numba"
-    for backend in ("numba", "numpy") if compiled else ("numpy",):
-        # The goal is judged on the default backend (numba when installed); the other is reported.
-        default = backend == ("numba" if compiled else "numpy")
+    # The goal is judged on the default configuration: the numba step when numba is installed,
+    # on every core from HFVVectorEnv.THREADS_FROM_NUM_ENVS sub-environments on (CartPole's
+    # numpy step uses one core); one thread and the numpy step are reported beside it.
+    setups = [("numba", None), ("numba", 1), ("numpy", 1)] if compiled else [("numpy", 1)]
+    for backend, threads in setups:
+        default = threads is None or not compiled
         for n in (1, 64, 1024, 8192):
+            if not default and n < 1024:
+                continue  # the same configuration as the default's below its thread threshold
             ours, anchor = _best_pair(
-                n, scenario, repeats, quick, _vector_steps_per_second, backend
+                n, scenario, repeats, quick, _vector_steps_per_second, backend, threads
+            )
+            used = _threads_used(n, backend, threads)
+            setup = f"{backend}, {used} thread{'s' if used > 1 else ''}" + (
+                ", default" if default else ""
             )
             records.append(
-                record(f"vector env [{backend}], random actions, N = {n} ({scenario})", "steps/s",
+                record(f"vector env [{setup}], random actions, N = {n} ({scenario})", "steps/s",
                        ours, f"CartPole-v1 native vector env, random actions, N = {n}", anchor,
                        ">= 1.0" if n >= 1024 and default else "report"),
-            )  # fmt: skip
-    if compiled:  # the optional threaded step (both cores here; CartPole uses one)
-        for n in (1024, 8192):
-            ours, anchor = _best_pair(
-                n, scenario, repeats, quick, _vector_steps_per_second, "numba", num_threads=2
-            )
-            records.append(
-                record(f"vector env [numba, 2 threads], random actions, N = {n} ({scenario})",
-                       "steps/s", ours, f"CartPole-v1 native vector env, random actions, N = {n}",
-                       anchor, "report"),
             )  # fmt: skip
     for n in (1024, 8192):
         ours, anchor = _best_pair(n, scenario, repeats, quick, _vector_flying_steps_per_second)

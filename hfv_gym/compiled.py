@@ -95,6 +95,17 @@ def _normal(h_step, channel):
     return math.sqrt(-2.0 * math.log1p(-u1)) * math.cos(_TWO_PI * u2)
 
 
+def _uniforms(keys, episodes, out):
+    """``out[j] = hfv_gym.streams.uniforms(keys, episodes, count)[j]`` (``out`` ``(n, count)``),
+    bit for bit: the same hash chain per entry, one pass."""
+    count = out.shape[1]
+    for j in nb.prange(out.shape[0]):  # a plain range on one thread
+        h = _mix(np.uint64(0) ^ (np.uint64(keys[j]) + _GOLDEN))
+        h = _mix(h ^ (np.uint64(episodes[j]) + _GOLDEN))
+        for c in range(count):
+            out[j, c] = np.float64(_mix(h ^ (np.uint64(c) + _GOLDEN)) >> _S11) * _TWO_M53
+
+
 # -- matrix exponential ------------------------------------------------------------------------
 
 
@@ -276,6 +287,20 @@ def _compiled(func, name: str, **options):
 #: own inputs alone: the same results).
 zoh_maps = _compiled(_zoh_maps, "zoh_maps")
 zoh_maps_threaded = _compiled(_zoh_maps, "zoh_maps_threaded", parallel=True)
+
+
+uniforms_into = _compiled(_uniforms, "uniforms_into")
+uniforms_into_threaded = _compiled(_uniforms, "uniforms_into_threaded", parallel=True)
+
+
+def uniforms(keys, episodes, count: int) -> np.ndarray:
+    """:func:`hfv_gym.streams.uniforms`, compiled, on numba's threads for large batches."""
+    keys = np.ascontiguousarray(keys, dtype=np.int64)
+    episodes = np.ascontiguousarray(episodes, dtype=np.int64)
+    out = np.empty((len(keys), count))
+    threaded = nb.get_num_threads() > 1 and len(keys) >= 1024
+    (uniforms_into_threaded if threaded else uniforms_into)(keys, episodes, out)
+    return out
 
 
 def zoh(A, B, amplitude, omega, dt, out):

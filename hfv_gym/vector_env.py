@@ -125,8 +125,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as stable-baselines3 needs),
     ``backend`` (``"numba"``: the compiled step of :mod:`hfv_gym.compiled`; ``"numpy"``: array
     operations; default: :func:`hfv_gym.backend.resolve`, numba when installed) and
-    ``num_threads`` (numba only: spread the step over this many threads; default one, the fair
-    comparison with single-threaded environments). ``info`` is a dict of arrays with a leading
+    ``num_threads`` (numba only: spread the step and the episode maps over this many threads;
+    default ``None``: every core from ``THREADS_FROM_NUM_ENVS`` sub-environments on, one below;
+    the results do not depend on it). ``info`` is a dict of arrays with a leading
     ``num_envs`` axis (keys as in ``HFVEnv``).
     """
 
@@ -147,7 +148,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
         backend: str | None = None,
-        num_threads: int = 1,
+        num_threads: int | None = None,
     ) -> None:
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -186,8 +187,10 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._table = EpisodeTable(scenario.max_commands)
         self._kernels = backends.kernels(backend)
         self.backend = "numpy" if self._kernels is None else "numba"
+        if num_threads is None:
+            num_threads = self._default_threads()
         if not (isinstance(num_threads, (int, np.integer)) and num_threads >= 1):
-            raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
+            raise ValueError(f"num_threads must be an integer >= 1 or None, got {num_threads!r}")
         if num_threads > 1 and self._kernels is None:
             raise ValueError(f"num_threads = {num_threads} needs backend 'numba', got 'numpy'")
         self.num_threads = int(num_threads)
@@ -195,6 +198,17 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             self._init_numpy()
         else:
             self._init_compiled()
+
+    #: From this many sub-environments the compiled step uses every core by default: below it
+    #: the threads' start-up (a few microseconds a step) outweighs the work they share.
+    THREADS_FROM_NUM_ENVS = 1024
+
+    def _default_threads(self) -> int:
+        """``num_threads=None``: numba's thread count (the cores) from ``THREADS_FROM_NUM_ENVS``
+        sub-environments on, else one."""
+        if self._kernels is None or self.num_envs < self.THREADS_FROM_NUM_ENVS:
+            return 1
+        return self._kernels.nb.config.NUMBA_NUM_THREADS
 
     def _init_numpy(self) -> None:
         """State of the numpy step: feature-major arrays, one column per sub-environment."""
@@ -309,7 +323,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     def _columns(self, idx: np.ndarray, episodes: np.ndarray) -> np.ndarray:
         """Episode-table columns of episode ``episodes[j]`` of sub-environment ``idx[j]``."""
         scenario = self.config.scenario
-        draws = scenario.sample_batch(uniforms(self._keys[idx], episodes, scenario.n_uniforms))
+        stream = uniforms if self._kernels is None else self._kernels.uniforms  # the same bits
+        draws = scenario.sample_batch(stream(self._keys[idx], episodes, scenario.n_uniforms))
         validate_draws(self.config, draws)
         return self._table.build(self.config, draws)
 

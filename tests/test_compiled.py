@@ -57,11 +57,17 @@ def test_zoh_maps_are_the_exponential_of_the_augmented_matrix_written_in_place()
     assert np.array_equal(zoh_transition(A, B, amplitude, omega, dt), expected[:, :5])
 
 
-def test_noise_stream_is_bit_identical_to_hfv_gym_streams():
+def test_random_streams_are_bit_identical_to_hfv_gym_streams():
     keys, episodes = np.array([0, 7, 2**40 + 3]), np.array([0, 5, 123])
     expected = streams.noise_keys(keys, episodes)
     got = [compiled.noise_key(int(k), int(e)) for k, e in zip(keys, episodes)]
     assert [int(v) for v in got] == [int(v) for v in expected]
+    many_keys, many_episodes = np.arange(3000) * 977 + 2**40, np.arange(3000) % 13
+    expected_uniforms = streams.uniforms(many_keys, many_episodes, 11)
+    for threads in (1, compiled.nb.config.NUMBA_NUM_THREADS):  # 3000 draws: threaded if > 1
+        compiled.nb.set_num_threads(threads)
+        got = compiled.uniforms(many_keys, many_episodes, 11)
+        assert np.array_equal(got, expected_uniforms)
     steps = np.array([0, 1, 17, 1999])
     for key in expected:
         ref = streams.normals(np.full(len(steps), key, dtype=np.uint64), steps)
@@ -139,20 +145,29 @@ def test_import_hfv_gym_does_not_import_numba():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
-def test_threaded_step_gives_the_serial_results():
+@pytest.mark.parametrize("n, steps", [(64, 300), (1200, 120)])  # 1200: threaded refills too
+def test_threaded_step_gives_the_serial_results(n, steps):
     """Each environment's update touches only its own record: the thread count cannot matter."""
-    n = 64
     envs = [HFVVectorEnv(num_envs=n, scenario="train", backend="numba", num_threads=t)
             for t in (1, 2)]  # fmt: skip
     rng = np.random.default_rng(2)
     for e in envs:
         e.reset(seed=9)
-    for _ in range(300):
+    for _ in range(steps):
         a = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
         (o1, r1, t1, u1, i1), (o2, r2, t2, u2, i2) = (e.step(a) for e in envs)
         assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
         assert np.array_equal(t1, t2) and np.array_equal(u1, u2)
         assert np.array_equal(i1["state"], i2["state"])
+
+
+def test_threads_by_default_only_for_large_batches():
+    cores = compiled.nb.config.NUMBA_NUM_THREADS
+    large = HFVVectorEnv.THREADS_FROM_NUM_ENVS
+    assert HFVVectorEnv(num_envs=large - 1).num_threads == 1
+    assert HFVVectorEnv(num_envs=large).num_threads == cores
+    assert HFVVectorEnv(num_envs=large, num_threads=1).num_threads == 1
+    assert HFVVectorEnv(num_envs=large, backend="numpy").num_threads == 1
 
 
 def test_num_threads_is_validated():
