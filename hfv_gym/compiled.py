@@ -310,6 +310,29 @@ def zoh(A, B, amplitude, omega, dt, out):
     maps(A, B, amplitude, omega, dt, out)
 
 
+def _store_columns(columns, records, slots, envs):
+    """``records[slots[j], envs[j]] = columns[:, j]``: episode-table columns ``(F, n)`` into the
+    env-major pool ``(Q, N, F)``, one record per iteration."""
+    F = columns.shape[0]
+    for j in nb.prange(columns.shape[1]):  # a plain range on one thread
+        slot, env = slots[j], envs[j]
+        for f in range(F):
+            records[slot, env, f] = columns[f, j]
+
+
+_store_columns_serial = _compiled(_store_columns, "store_columns_serial")
+_store_columns_threaded = _compiled(_store_columns, "store_columns_threaded", parallel=True)
+
+
+def store_columns(columns, records, slots, envs):
+    """:func:`_store_columns`, on numba's threads for large batches."""
+    threaded = nb.get_num_threads() > 1 and columns.shape[1] >= 256
+    (_store_columns_threaded if threaded else _store_columns_serial)(
+        columns, records, np.ascontiguousarray(slots, dtype=np.int64),
+        np.ascontiguousarray(envs, dtype=np.int64),
+    )  # fmt: skip
+
+
 # -- the vector environment's step -------------------------------------------------------------
 
 #: What :func:`advance_envs` does to each environment it visits.

@@ -77,12 +77,11 @@ class EpisodeTable:
     def build(self, config, draws: DrawBatch) -> np.ndarray:
         """Columns for ``draws``: the exact one-step maps at dS = 0 (post-morph maps come later).
 
-        The columns are the transposed view of an ``(n, F)`` array (``.T`` gives the records).
+        A C-ordered ``(F, n)``: every field is written as one contiguous row.
         """
         n = len(draws)
-        records = np.empty((n, self.n_rows))
-        episode_map(config, draws, 0.0, out=records[:, self.PHI].reshape(n, 5, 6))
-        E = records.T
+        E = np.empty((self.n_rows, n))
+        episode_map(config, draws, 0.0, out=E[self.PHI].reshape(5, 6, n).transpose(2, 0, 1))
         E[self.Z0] = initial_plant_states(draws).T
         E[self.MORPH_START] = draws.morph_time
         E[self.MORPH_END] = draws.morph_time + MORPH_SETTLED / config.morph_rate
@@ -614,7 +613,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             envs = np.repeat(np.arange(self.num_envs), count)
             offsets = np.cumsum(count) - count
             wanted = lo[envs] + (np.arange(total) - offsets[envs])
-            self._pool_records[wanted % self._Q, envs] = self._columns(envs, wanted).T
+            kc.store_columns(self._columns(envs, wanted), self._pool_records, wanted % self._Q,
+                             envs)  # fmt: skip
         np.maximum(built, hi, out=built)
 
     def _reset_compiled(self, reseeded: np.ndarray, forced: DrawBatch | None):
