@@ -155,13 +155,13 @@ def _has_augmented_structure(M):
 
 @nb.njit(cache=True, inline="always")
 def _expm_scratch():
-    """Work arrays of :func:`_expm6`: X, X2, X3, X4, P, T (6x6) and the balancing d (6)."""
+    """Work arrays of :func:`_expm6`: X, X2, X3, X4, P, T (6x6), the balancing d and 1 / d."""
     return (np.zeros((6, 6)), np.zeros((6, 6)), np.zeros((6, 6)), np.zeros((6, 6)),
-            np.zeros((6, 6)), np.zeros((6, 6)), np.empty(6))  # fmt: skip
+            np.zeros((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6))  # fmt: skip
 
 
 @nb.njit(cache=True, inline="always")
-def _expm6(M, out, rows, X, X2, X3, X4, P, T, d):
+def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
     """``out[:rows] = expm(M)[:rows]`` for one 6x6 ``M``: the algorithm of
     :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, scaling to
     a 1-norm <= 1/4, squaring), with two additions. ``M`` is first balanced by a diagonal
@@ -203,11 +203,14 @@ def _expm6(M, out, rows, X, X2, X3, X4, P, T, d):
                     d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
                 elif r > _LONE_NORM:
                     d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
+    # d holds powers of two: d[j] / d[i] == d[j] * (1 / d[i]) exactly, without 72 divisions.
+    for i in range(6):
+        inv_d[i] = 1.0 / d[i]
     norm = 0.0
     for j in range(6):
         s = 0.0
         for i in range(6):
-            X[i, j] = M[i, j] * (d[j] / d[i])
+            X[i, j] = M[i, j] * (d[j] * inv_d[i])
             s += abs(X[i, j])
         norm = max(norm, s)
     squarings = 0
@@ -240,15 +243,15 @@ def _expm6(M, out, rows, X, X2, X3, X4, P, T, d):
                 T[i, j] = P[i, j]
     for i in range(rows):
         for j in range(6):
-            out[i, j] = T[i, j] * (d[i] / d[j])
+            out[i, j] = T[i, j] * (d[i] * inv_d[j])
 
 
 @nb.njit(cache=True)
 def expm6_stack(Ms, out):
     """``out[b] = expm(Ms[b])`` for a stack of 6x6 matrices ``(n_b, 6, 6)`` (:func:`_expm6`)."""
-    X, X2, X3, X4, P, T, d = _expm_scratch()
+    X, X2, X3, X4, P, T, d, inv_d = _expm_scratch()
     for b in range(Ms.shape[0]):
-        _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d)
+        _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d, inv_d)
 
 
 #: Maps per parallel chunk: each chunk allocates its own work arrays once.
@@ -263,7 +266,7 @@ def _zoh_maps(A, B, amplitude, omega, dt, out):
     n = A.shape[0]
     for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
         M = np.zeros((6, 6))
-        X, X2, X3, X4, P, T, d = _expm_scratch()
+        X, X2, X3, X4, P, T, d, inv_d = _expm_scratch()
         for b in range(chunk * ZOH_CHUNK, min(n, (chunk + 1) * ZOH_CHUNK)):
             for i in range(3):
                 for j in range(3):
@@ -272,7 +275,7 @@ def _zoh_maps(A, B, amplitude, omega, dt, out):
                 M[i, 5] = B[b, i, 0] * dt
             M[3, 4] = omega[b] * dt
             M[4, 3] = -omega[b] * dt
-            _expm6(M, out[b], 5, X, X2, X3, X4, P, T, d)
+            _expm6(M, out[b], 5, X, X2, X3, X4, P, T, d, inv_d)
 
 
 def _compiled(func, name: str, **options):
