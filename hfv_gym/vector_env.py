@@ -603,7 +603,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         """Build episodes ``episodes + first`` .. ``episodes + last`` of every sub-environment
         that lacks them into the pool, in one batch (episode ``e`` goes to slot ``e % Q``)."""
         kc, K = self._kernels, self._K
-        kc.nb.set_num_threads(self._threads)  # for the maps (numba's count, not ours)
+        self._claim_threads()  # for the maps
         episodes, built = K[kc.K_EPISODE], K[kc.K_BUILT]
         lo = np.maximum(built + 1, episodes + first)
         hi = episodes + last
@@ -640,10 +640,17 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         return (np.empty((N, N_OBS), dtype=np.float32), np.empty(N), np.empty(N, dtype=bool),
                 np.empty(N, dtype=bool), np.empty((N, self._kernels.N_INFO)))  # fmt: skip
 
+    def _claim_threads(self) -> None:
+        """Set numba's thread count (per calling thread, shared with any other numba code) to
+        ours; reading it costs a quarter of setting it, so it is set only when it differs."""
+        nb = self._kernels.nb
+        if nb.get_num_threads() != self._threads:
+            nb.set_num_threads(self._threads)
+
     def _advance(self, mode, mask, obs, reward, terminated, truncated, info, actions=None):
         """One call of :func:`hfv_gym.compiled.advance_envs` on this environment's state."""
-        if self._threads > 1:  # numba's thread count is per calling thread: set it each call
-            self._kernels.nb.set_num_threads(self._threads)
+        if self._threads > 1:
+            self._claim_threads()
         return self._kernel(
             mode, self._no_actions if actions is None else actions, mask, self._E, self._pool,
             self._S, self._K, self._flags, self._nkey, self._cfg, self._lay, obs, reward,
