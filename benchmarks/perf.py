@@ -139,7 +139,7 @@ def _threads_used(n: int, backend: str, threads: int | None) -> int:
 
 
 def env_figures(
-    scenario: str = "paper-hybrid", repeats: int = 3, quick: bool = False
+    scenario: str = "paper-hybrid", repeats: int = 5, quick: bool = False
 ) -> list[Record]:
     """The environment's figures: single step against Pendulum-v1, vector against CartPole-v1."""
     warnings.filterwarnings("ignore", module="gymnasium")
