@@ -231,6 +231,26 @@ def cmd_perf(args) -> int:
     return 1 if failed else 0
 
 
+def cmd_cost(args) -> int:
+    from benchmarks.perf import format_table
+    from benchmarks.step_cost import cost_figures
+
+    for name in ("num_envs", "threads"):
+        bad = [v for v in getattr(args, name) if v < 1]
+        if bad:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {bad[0]}")
+    if args.rounds < 1:
+        raise ValueError(f"--rounds must be >= 1, got {args.rounds}")
+    records = cost_figures(args.num_envs, args.threads, args.rounds)
+    print(format_table(records))
+    if args.json:
+        payload = {"commit": commit(), "command": " ".join(["hfv-bench"] + sys.argv[1:]),
+                   "versions": versions(), "records": records}  # fmt: skip
+        atomic_write_bytes(Path(args.json), json.dumps(payload, indent=1).encode())
+        print(f"wrote {args.json}", file=sys.stderr)
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hfv-bench", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -261,6 +281,16 @@ def parser() -> argparse.ArgumentParser:
     perf.add_argument("--json", help="also write the records to this JSON file")
     perf.add_argument("--quick", action="store_true", help="fewer steps per figure")
     perf.set_defaults(func=cmd_perf)
+    cost = sub.add_parser(
+        "cost", help="where a step of the compiled vector environment goes, in ns per env-step"
+    )
+    cost.add_argument("--num-envs", type=int, nargs="+", default=[1024, 8192],
+                      help="the N to measure (default 1024 8192)")  # fmt: skip
+    cost.add_argument("--threads", type=int, nargs="+", default=[1, 2],
+                      help="thread counts to measure (default 1 2)")  # fmt: skip
+    cost.add_argument("--rounds", type=int, default=5, help="best of this many rounds")
+    cost.add_argument("--json", help="also write the records to this JSON file")
+    cost.set_defaults(func=cmd_cost)
     rep = sub.add_parser("report", help="re-render report.md and figures from a results folder")
     rep.add_argument("folder", nargs="?", help="results folder (default results/quick)")
     rep.add_argument("--out", help="results folder (same as the positional argument)")
