@@ -5,9 +5,9 @@ environments crash and autoreset every few dozen steps, so the cost of starting 
 exact matrix exponential per episode here, weighs heavily) and a stabilising feedback that keeps
 episodes long (the policy is not timed), which measures the stepping itself. With random
 actions the vector environment is timed in three configurations: the default (numba's compiled
-step when installed, on every core from ``HFVVectorEnv.THREADS_FROM_NUM_ENVS`` sub-environments
-on) is judged against the goal; the compiled step on one core, the fair match for CartPole's
-single-threaded numpy step, and the numpy backend are reported beside it.
+step when installed, on numba's threads from ``HFVVectorEnv.THREADS_FROM_NUM_ENVS``
+sub-environments on) is judged against the goal; the compiled step on one core, the like-for-like
+match for CartPole's single-threaded numpy step, and the numpy backend are reported beside it.
 
 Every figure is a record ``{"figure", "unit", "ours", "anchor_name", "anchor", "ratio", "goal"}``
 with ``ratio = ours / anchor``. Our environment and its anchor are timed alternately in the same
@@ -28,7 +28,7 @@ import numpy as np
 import hfv_gym
 from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.perf_record import perf_record
-from hfv_gym.vector_env import HFVVectorEnv
+from hfv_gym.vector_env import default_threads
 
 Record = dict
 
@@ -133,11 +133,6 @@ def _best_pair(
     return ours, anchor
 
 
-def _threads_used(n: int, backend: str, threads: int | None) -> int:
-    """The thread count the vector env picks for this configuration (built, not reset)."""
-    return HFVVectorEnv(num_envs=n, backend=backend, num_threads=threads).num_threads
-
-
 def env_figures(
     scenario: str = "paper-hybrid", repeats: int = 5, quick: bool = False
 ) -> list[Record]:
@@ -157,7 +152,7 @@ def env_figures(
     ]  # fmt: skip
     compiled = resolve_backend() == "numba"
     # The goal is judged on the default configuration: the numba step when numba is installed,
-    # on every core from HFVVectorEnv.THREADS_FROM_NUM_ENVS sub-environments on (CartPole's
+    # on numba's threads from HFVVectorEnv.THREADS_FROM_NUM_ENVS sub-environments on (CartPole's
     # numpy step uses one core); one thread and the numpy step are reported beside it.
     setups = [("numba", None), ("numba", 1), ("numpy", 1)] if compiled else [("numpy", 1)]
     for backend, threads in setups:
@@ -168,7 +163,7 @@ def env_figures(
             ours, anchor = _best_pair(
                 n, scenario, repeats, quick, _vector_steps_per_second, backend, threads
             )
-            used = _threads_used(n, backend, threads)
+            used = default_threads(n, backend) if threads is None else threads
             setup = f"{backend}, {used} thread{'s' if used > 1 else ''}" + (
                 ", default" if default else ""
             )
@@ -179,8 +174,10 @@ def env_figures(
             )  # fmt: skip
     for n in (1024, 8192):
         ours, anchor = _best_pair(n, scenario, repeats, quick, _vector_flying_steps_per_second)
+        used = default_threads(n)
         records.append(
-            record(f"vector env, stabilising feedback, N = {n} ({scenario})", "steps/s", ours,
+            record(f"vector env [default, {used} thread{'s' if used > 1 else ''}], stabilising "
+                   f"feedback, N = {n} ({scenario})", "steps/s", ours,
                    f"CartPole-v1 native vector env, balancing heuristic, N = {n}", anchor,
                    "report"),
         )  # fmt: skip

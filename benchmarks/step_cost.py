@@ -185,7 +185,8 @@ def cost_figures(ns=(1024, 8192), threads=(1, 2), rounds: int = 5, steps: int = 
                 for part, ns_ in _split_ns(venv, actions).items():
                     best[part] = min(best.get(part, np.inf), ns_)
                 for name, kernel in variants.items():
-                    venv._claim_threads()
+                    if t > 1:
+                        venv._kernels.use_threads(t)
                     ns_ = _kernel_ns(venv, kernel, actions[:, :, 0])
                     best[name] = min(best.get(name, np.inf), ns_)
                 cartpole = min(cartpole, _cartpole_ns(n, steps))

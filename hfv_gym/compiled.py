@@ -95,17 +95,6 @@ def _normal(h_step, channel):
     return math.sqrt(-2.0 * math.log1p(-u1)) * math.cos(_TWO_PI * u2)
 
 
-def _uniforms(keys, episodes, out):
-    """``out[j] = hfv_gym.streams.uniforms(keys, episodes, count)[j]`` (``out`` ``(n, count)``),
-    bit for bit: the same hash chain per entry, one pass."""
-    count = out.shape[1]
-    for j in nb.prange(out.shape[0]):  # a plain range on one thread
-        h = _mix(np.uint64(0) ^ (np.uint64(keys[j]) + _GOLDEN))
-        h = _mix(h ^ (np.uint64(episodes[j]) + _GOLDEN))
-        for c in range(count):
-            out[j, c] = np.float64(_mix(h ^ (np.uint64(c) + _GOLDEN)) >> _S11) * _TWO_M53
-
-
 # -- matrix exponential ------------------------------------------------------------------------
 
 
@@ -135,6 +124,10 @@ def _matmul6(X, Y, out, structured):
     for i in range(3, 5):
         for j in range(3, 5):
             out[i, j] = X[i, 3] * Y[3, j] + X[i, 4] * Y[4, j]
+        for j in (0, 1, 2, 5):
+            out[i, j] = 0.0  # the structural zeros, so a reused out holds nothing stale
+    for j in range(5):
+        out[5, j] = 0.0
     out[5, 5] = X[5, 5] * Y[5, 5]
 
 
@@ -254,7 +247,7 @@ def expm6_stack(Ms, out):
         _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d, inv_d)
 
 
-#: Maps per parallel chunk: each chunk allocates its own work arrays once.
+#: Maps per iteration of the parallel loop (numba hoists the work arrays: one set per thread).
 ZOH_CHUNK = 64
 
 
@@ -278,39 +271,15 @@ def _zoh_maps(A, B, amplitude, omega, dt, out):
             _expm6(M, out[b], 5, X, X2, X3, X4, P, T, d, inv_d)
 
 
-def _compiled(func, name: str, **options):
-    """``func`` compiled under its own ``name`` (numba caches by name: one entry per variant)."""
-    f = types.FunctionType(func.__code__, func.__globals__, name)
-    f.__qualname__ = name
-    f.__doc__ = func.__doc__
-    return nb.njit(cache=True, **options)(f)
-
-
-#: The maps on one thread, and over ``numba.get_num_threads()`` threads (each map depends on its
-#: own inputs alone: the same results).
-zoh_maps = _compiled(_zoh_maps, "zoh_maps")
-zoh_maps_threaded = _compiled(_zoh_maps, "zoh_maps_threaded", parallel=True)
-
-
-uniforms_into = _compiled(_uniforms, "uniforms_into")
-uniforms_into_threaded = _compiled(_uniforms, "uniforms_into_threaded", parallel=True)
-
-
-def uniforms(keys, episodes, count: int) -> np.ndarray:
-    """:func:`hfv_gym.streams.uniforms`, compiled, on numba's threads for large batches."""
-    keys = np.ascontiguousarray(keys, dtype=np.int64)
-    episodes = np.ascontiguousarray(episodes, dtype=np.int64)
-    out = np.empty((len(keys), count))
-    threaded = nb.get_num_threads() > 1 and len(keys) >= 1024
-    (uniforms_into_threaded if threaded else uniforms_into)(keys, episodes, out)
-    return out
-
-
-def zoh(A, B, amplitude, omega, dt, out):
-    """:func:`zoh_maps`, spread over numba's threads when there are two chunks for each."""
-    threads = nb.get_num_threads()
-    maps = zoh_maps_threaded if threads > 1 and A.shape[0] >= 2 * ZOH_CHUNK * threads else zoh_maps
-    maps(A, B, amplitude, omega, dt, out)
+def _uniforms(keys, episodes, out):
+    """``out[j] = hfv_gym.streams.uniforms(keys, episodes, count)[j]`` (``out`` ``(n, count)``),
+    bit for bit: the same hash chain per entry, one pass."""
+    count = out.shape[1]
+    for j in nb.prange(out.shape[0]):  # a plain range on one thread
+        h = _mix(np.uint64(0) ^ (np.uint64(keys[j]) + _GOLDEN))
+        h = _mix(h ^ (np.uint64(episodes[j]) + _GOLDEN))
+        for c in range(count):
+            out[j, c] = np.float64(_mix(h ^ (np.uint64(c) + _GOLDEN)) >> _S11) * _TWO_M53
 
 
 def _store_columns(columns, records, slots, envs):
@@ -323,17 +292,65 @@ def _store_columns(columns, records, slots, envs):
             records[slot, env, f] = columns[f, j]
 
 
-_store_columns_serial = _compiled(_store_columns, "store_columns_serial")
-_store_columns_threaded = _compiled(_store_columns, "store_columns_threaded", parallel=True)
+def _compiled(func, name: str, **options):
+    """``func`` compiled under its own ``name`` (numba caches by name: one entry per variant)."""
+    f = types.FunctionType(func.__code__, func.__globals__, name)
+    f.__qualname__ = name
+    f.__doc__ = func.__doc__
+    return nb.njit(cache=True, **options)(f)
 
 
-def store_columns(columns, records, slots, envs):
-    """:func:`_store_columns`, on numba's threads for large batches."""
-    threaded = nb.get_num_threads() > 1 and columns.shape[1] >= 256
-    (_store_columns_threaded if threaded else _store_columns_serial)(
-        columns, records, np.ascontiguousarray(slots, dtype=np.int64),
-        np.ascontiguousarray(envs, dtype=np.int64),
-    )  # fmt: skip
+class _Batched:
+    """A batch loop compiled twice, serial and parallel; calling it picks the parallel one for
+    ``threads > 1`` when each thread gets at least ``per_thread`` items (the loop's iterations
+    depend on their own items alone: both give the same results)."""
+
+    def __init__(self, func, name: str, per_thread: int):
+        self.serial = _compiled(func, f"{name}_serial")
+        self.parallel = _compiled(func, f"{name}_parallel", parallel=True)
+        self.per_thread = per_thread
+
+    def __call__(self, n: int, threads: int, *args) -> None:
+        if threads > 1 and n >= self.per_thread * threads:
+            use_threads(threads)
+            self.parallel(*args)
+        else:
+            self.serial(*args)
+
+
+def use_threads(threads: int) -> None:
+    """Set numba's thread count (per calling thread, shared with any other numba code) to
+    ``threads``, capped at ``NUMBA_NUM_THREADS``; read first, since reading costs a quarter of
+    setting."""
+    threads = min(threads, nb.config.NUMBA_NUM_THREADS)
+    if nb.get_num_threads() != threads:
+        nb.set_num_threads(threads)
+
+
+_zoh_batch = _Batched(_zoh_maps, "zoh_maps", per_thread=2 * ZOH_CHUNK)
+_uniforms_batch = _Batched(_uniforms, "uniforms", per_thread=512)
+_store_batch = _Batched(_store_columns, "store_columns", per_thread=128)
+
+
+def zoh_maps(A, B, amplitude, omega, dt: float, out, threads: int = 1) -> None:
+    """:func:`_zoh_maps` on ``threads`` threads (one unless asked; the same bits either way).
+    Arrays as there: float64, ``A``, ``B``, ``amplitude``, ``omega`` C-contiguous."""
+    _zoh_batch(A.shape[0], threads, A, B, amplitude, omega, dt, out)
+
+
+def uniforms(keys, episodes, count: int, threads: int = 1) -> np.ndarray:
+    """:func:`hfv_gym.streams.uniforms`, compiled, on ``threads`` threads."""
+    keys = np.array(keys, dtype=np.int64)  # copies: writable and contiguous, one compilation
+    episodes = np.array(episodes, dtype=np.int64)
+    out = np.empty((len(keys), count))
+    _uniforms_batch(len(keys), threads, keys, episodes, out)
+    return out
+
+
+def store_columns(columns, records, slots, envs, threads: int = 1) -> None:
+    """:func:`_store_columns` on ``threads`` threads."""
+    _store_batch(columns.shape[1], threads, columns, records, np.array(slots, dtype=np.int64),
+                 np.array(envs, dtype=np.int64))  # fmt: skip
 
 
 # -- the vector environment's step -------------------------------------------------------------

@@ -146,12 +146,13 @@ def validate_draws(config: EnvConfig, draws: DrawBatch) -> None:
         )
 
 
-def episode_map(config: EnvConfig, draws: DrawBatch, dS, out=None) -> np.ndarray:
+def episode_map(config: EnvConfig, draws: DrawBatch, dS, out=None, threads: int = 1):
     """One-step maps ``(n, 5, 6)`` of ``n`` episodes at constant area change ``dS`` (m^2),
-    written into ``out`` if given (:func:`hfv_gym.integration.zoh_transition`)."""
+    written into ``out`` if given, on ``threads`` threads with numba
+    (:func:`hfv_gym.integration.zoh_transition`)."""
     A, B = linear_model(config.params, dS, draws.inertia, draws.d_mu)
     return zoh_transition(
-        A, B, draws.disturbance_amplitude, draws.disturbance_frequency, config.dt, out
+        A, B, draws.disturbance_amplitude, draws.disturbance_frequency, config.dt, out, threads
     )
 
 

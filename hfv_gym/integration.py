@@ -115,27 +115,32 @@ def advance_one(rows: list[list[float]], z: list[float], u: float) -> list[float
     return [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 + r[4] * z4 + r[5] * u for r in rows]
 
 
-def zoh_transition(A, B, amplitude, omega, dt: float, out=None) -> np.ndarray:
+def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1) -> np.ndarray:
     """Exact one-step map ``Phi`` (``(..., 5, 6)``) for constant ``A``, ``B`` over ``dt`` s.
 
-    ``out``: an ``(n, 5, 6)`` array (or view, such as rows of a table) to write the maps into.
-    With numba, a batch ``(n, 3, 3)`` goes through :func:`hfv_gym.compiled.zoh_maps`: the same
-    augmented matrix and the same exponential as below, without the intermediate arrays.
+    ``out``: an ``(n, 5, 6)`` float64 array (or view, such as rows of a table) to write the maps
+    into. With numba, a batch ``(n, 3, 3)`` goes through :func:`hfv_gym.compiled.zoh_maps` on
+    ``threads`` threads: the same augmented matrix and exponential as below, without the
+    intermediate arrays.
     """
     compiled = backend.kernels()
-    if compiled is not None and np.ndim(A) == 3:
-        n = len(A)
-        out = np.empty((n, N_Z, 6)) if out is None else out
-        compiled.zoh(
-            np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B, dtype=float),
-            np.ascontiguousarray(np.broadcast_to(amplitude, (n, 3)), dtype=float),
-            np.ascontiguousarray(np.broadcast_to(omega, (n,)), dtype=float), float(dt), out,
-        )  # fmt: skip
+    if compiled is None or np.ndim(A) != 3:
+        Phi = expm_batched(augmented_matrix(A, B, amplitude, omega) * dt)[..., :N_Z, :]
+        if out is None:
+            return Phi
+        out[...] = Phi
         return out
-    Phi = expm_batched(augmented_matrix(A, B, amplitude, omega) * dt)[..., :N_Z, :]
+    n = len(A)
     if out is None:
-        return Phi
-    out[...] = Phi
+        out = np.empty((n, N_Z, 6))
+    elif out.shape != (n, N_Z, 6) or out.dtype != np.float64:
+        raise ValueError(f"out must be float64 of shape {(n, N_Z, 6)}, got {out.dtype} {out.shape}")
+
+    def batch(x, shape):  # a writable C-ordered copy: one compiled signature for every caller
+        return np.array(np.broadcast_to(x, shape), dtype=np.float64, order="C")
+
+    compiled.zoh_maps(batch(A, (n, 3, 3)), batch(B, (n, 3, 1)), batch(amplitude, (n, 3)),
+                      batch(omega, (n,)), float(dt), out, threads)  # fmt: skip
     return out
 
 

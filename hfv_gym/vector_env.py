@@ -74,14 +74,16 @@ class EpisodeTable:
         E[self.CMD_T] = np.inf
         return E
 
-    def build(self, config, draws: DrawBatch) -> np.ndarray:
-        """Columns for ``draws``: the exact one-step maps at dS = 0 (post-morph maps come later).
+    def build(self, config, draws: DrawBatch, threads: int = 1) -> np.ndarray:
+        """Columns for ``draws``: the exact one-step maps at dS = 0 (post-morph maps come later),
+        computed on ``threads`` threads with numba.
 
         A C-ordered ``(F, n)``: every field is written as one contiguous row.
         """
         n = len(draws)
         E = np.empty((self.n_rows, n))
-        episode_map(config, draws, 0.0, out=E[self.PHI].reshape(5, 6, n).transpose(2, 0, 1))
+        maps = E[self.PHI].reshape(5, 6, n).transpose(2, 0, 1)  # a view: (n, 5, 6)
+        episode_map(config, draws, 0.0, out=maps, threads=threads)
         E[self.Z0] = initial_plant_states(draws).T
         E[self.MORPH_START] = draws.morph_time
         E[self.MORPH_END] = draws.morph_time + MORPH_SETTLED / config.morph_rate
@@ -124,11 +126,15 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as stable-baselines3 needs),
     ``backend`` (``"numba"``: the compiled step of :mod:`hfv_gym.compiled`; ``"numpy"``: array
     operations; default: :func:`hfv_gym.backend.resolve`, numba when installed) and
-    ``num_threads`` (numba only: spread the step and the episode maps over this many threads;
-    default ``None``: every core from ``THREADS_FROM_NUM_ENVS`` sub-environments on, one below;
-    the results do not depend on it). ``info`` is a dict of arrays with a leading
-    ``num_envs`` axis (keys as in ``HFVEnv``).
+    ``num_threads`` (numba only: spread the step and the building of episodes over this many
+    threads; default ``None``: :func:`default_threads`, numba's thread count from
+    ``THREADS_FROM_NUM_ENVS`` sub-environments on, one below; the results do not depend on it).
+    ``info`` is a dict of arrays with a leading ``num_envs`` axis (keys as in ``HFVEnv``).
     """
+
+    #: From this many sub-environments the compiled step runs on numba's threads by default:
+    #: below it the threads' start-up (a few microseconds a step) outweighs the work they share.
+    THREADS_FROM_NUM_ENVS = 1024
 
     def __init__(
         self,
@@ -187,27 +193,21 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._kernels = backends.kernels(backend)
         self.backend = "numpy" if self._kernels is None else "numba"
         if num_threads is None:
-            num_threads = self._default_threads()
+            num_threads = default_threads(self.num_envs, self.backend)
         if not (isinstance(num_threads, (int, np.integer)) and num_threads >= 1):
             raise ValueError(f"num_threads must be an integer >= 1 or None, got {num_threads!r}")
         if num_threads > 1 and self._kernels is None:
             raise ValueError(f"num_threads = {num_threads} needs backend 'numba', got 'numpy'")
         self.num_threads = int(num_threads)
+        self._threads = (
+            1
+            if self._kernels is None
+            else min(self.num_threads, self._kernels.nb.config.NUMBA_NUM_THREADS)
+        )  # what numba runs: no more than its own count
         if self._kernels is None:
             self._init_numpy()
         else:
             self._init_compiled()
-
-    #: From this many sub-environments the compiled step uses every core by default: below it
-    #: the threads' start-up (a few microseconds a step) outweighs the work they share.
-    THREADS_FROM_NUM_ENVS = 1024
-
-    def _default_threads(self) -> int:
-        """``num_threads=None``: numba's thread count (the cores) from ``THREADS_FROM_NUM_ENVS``
-        sub-environments on, else one."""
-        if self._kernels is None or self.num_envs < self.THREADS_FROM_NUM_ENVS:
-            return 1
-        return self._kernels.nb.config.NUMBA_NUM_THREADS
 
     def _init_numpy(self) -> None:
         """State of the numpy step: feature-major arrays, one column per sub-environment."""
@@ -321,11 +321,14 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     def _columns(self, idx: np.ndarray, episodes: np.ndarray) -> np.ndarray:
         """Episode-table columns of episode ``episodes[j]`` of sub-environment ``idx[j]``."""
-        scenario = self.config.scenario
-        stream = uniforms if self._kernels is None else self._kernels.uniforms  # the same bits
-        draws = scenario.sample_batch(stream(self._keys[idx], episodes, scenario.n_uniforms))
+        scenario, kc, n_u = self.config.scenario, self._kernels, self.config.scenario.n_uniforms
+        if kc is None:
+            U = uniforms(self._keys[idx], episodes, n_u)
+        else:  # the same bits, compiled
+            U = kc.uniforms(self._keys[idx], episodes, n_u, self._threads)
+        draws = scenario.sample_batch(U)
         validate_draws(self.config, draws)
-        return self._table.build(self.config, draws)
+        return self._table.build(self.config, draws, self._threads)
 
     def _prefetch(self, idx: np.ndarray, ahead: int) -> None:
         """Build the episode ``episodes + ahead`` of sub-environments ``idx`` into ``_next_E``."""
@@ -592,7 +595,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         c[kc.CFG_M] = T.M
         c[kc.CFG_E_SHARP], c[kc.CFG_E_WIDE] = E_SHARP, E_WIDE
         c[kc.CFG_W_ACTION], c[kc.CFG_W_SLEW] = W_ACTION, W_SLEW
-        self._threads = min(self.num_threads, kc.nb.config.NUMBA_NUM_THREADS)
         self._cfg = c
         self._lay = np.array(
             [T.PHI.start, T.Z0.start, T.MORPH_START, T.MORPH_END, T.DS0, T.AMP.start, T.INERTIA,
@@ -603,7 +605,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         """Build episodes ``episodes + first`` .. ``episodes + last`` of every sub-environment
         that lacks them into the pool, in one batch (episode ``e`` goes to slot ``e % Q``)."""
         kc, K = self._kernels, self._K
-        self._claim_threads()  # for the maps
         episodes, built = K[kc.K_EPISODE], K[kc.K_BUILT]
         lo = np.maximum(built + 1, episodes + first)
         hi = episodes + last
@@ -614,7 +615,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             offsets = np.cumsum(count) - count
             wanted = lo[envs] + (np.arange(total) - offsets[envs])
             kc.store_columns(self._columns(envs, wanted), self._pool_records, wanted % self._Q,
-                             envs)  # fmt: skip
+                             envs, self._threads)  # fmt: skip
         np.maximum(built, hi, out=built)
 
     def _reset_compiled(self, reseeded: np.ndarray, forced: DrawBatch | None):
@@ -640,17 +641,10 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         return (np.empty((N, N_OBS), dtype=np.float32), np.empty(N), np.empty(N, dtype=bool),
                 np.empty(N, dtype=bool), np.empty((N, self._kernels.N_INFO)))  # fmt: skip
 
-    def _claim_threads(self) -> None:
-        """Set numba's thread count (per calling thread, shared with any other numba code) to
-        ours; reading it costs a quarter of setting it, so it is set only when it differs."""
-        nb = self._kernels.nb
-        if nb.get_num_threads() != self._threads:
-            nb.set_num_threads(self._threads)
-
     def _advance(self, mode, mask, obs, reward, terminated, truncated, info, actions=None):
         """One call of :func:`hfv_gym.compiled.advance_envs` on this environment's state."""
-        if self._threads > 1:
-            self._claim_threads()
+        if self._threads > 1:  # numba's count is per calling thread: ours for this call
+            self._kernels.use_threads(self._threads)
         return self._kernel(
             mode, self._no_actions if actions is None else actions, mask, self._E, self._pool,
             self._S, self._K, self._flags, self._nkey, self._cfg, self._lay, obs, reward,
@@ -705,6 +699,16 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             "inertia": buffer[:, kc.I_INERTIA],
             "d_mu": buffer[:, kc.I_D_MU],
         }
+
+
+def default_threads(num_envs: int, backend: str | None = None) -> int:
+    """The thread count of ``HFVVectorEnv(num_threads=None)``: numba's own (``NUMBA_NUM_THREADS``,
+    the cores unless set lower) from ``HFVVectorEnv.THREADS_FROM_NUM_ENVS`` sub-environments on
+    with the numba backend, else one."""
+    kernels = backends.kernels(backend)
+    if kernels is None or num_envs < HFVVectorEnv.THREADS_FROM_NUM_ENVS:
+        return 1
+    return kernels.nb.config.NUMBA_NUM_THREADS
 
 
 _KERNEL_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))  # compiled action types

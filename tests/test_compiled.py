@@ -37,9 +37,17 @@ def test_expm6_matches_scipy_on_plant_maps_and_general_matrices():
     assert np.array_equal(out[0], np.eye(6))
 
 
-def test_zoh_maps_are_the_exponential_of_the_augmented_matrix_written_in_place():
+@pytest.fixture
+def numba_threads():
+    """Restore numba's thread count after a test that sets it."""
+    before = compiled.nb.get_num_threads()
+    yield compiled.nb.config.NUMBA_NUM_THREADS
+    compiled.nb.set_num_threads(before)
+
+
+def test_zoh_maps_are_the_exponential_of_the_augmented_matrix_written_in_place(numba_threads):
     """The fused maps (zoh_transition with numba) equal expm6_stack on the augmented matrix
-    bit for bit, on one thread or two, written into a strided view (rows of a table)."""
+    bit for bit, on one thread or all, written into a strided view (rows of a table)."""
     p = hfv_gym.make_params()
     rng = np.random.default_rng(1)
     n, dt = 1000, 0.01
@@ -49,15 +57,39 @@ def test_zoh_maps_are_the_exponential_of_the_augmented_matrix_written_in_place()
     M = augmented_matrix(A, B, amplitude, omega) * dt
     expected = np.empty_like(M)
     compiled.expm6_stack(M, expected)
-    for maps in (compiled.zoh_maps, compiled.zoh_maps_threaded):
+    for threads in (1, numba_threads):
         records = np.full((n, 40), np.nan)
-        maps(A, B, amplitude, omega, dt, records[:, 3:33].reshape(n, 5, 6))
+        compiled.zoh_maps(A, B, amplitude, omega, dt, records[:, 3:33].reshape(n, 5, 6), threads)
         assert np.array_equal(records[:, 3:33].reshape(n, 5, 6), expected[:, :5])
         assert np.isnan(records[:, :3]).all() and np.isnan(records[:, 33:]).all()
-    assert np.array_equal(zoh_transition(A, B, amplitude, omega, dt), expected[:, :5])
+        got = zoh_transition(A, B, amplitude, omega, dt, threads=threads)
+        assert np.array_equal(got, expected[:, :5])
+    with pytest.raises(ValueError, match=r"out must be float64 of shape \(1000, 5, 6\)"):
+        zoh_transition(A, B, amplitude, omega, dt, out=np.empty((n, 6, 6)))
+    # One matrix broadcast to a batch (B of shape (1, 3, 1)), as the numpy path allows.
+    one = zoh_transition(A[:1].repeat(3, 0), B[:1], amplitude[0], omega[0], dt)
+    assert np.array_equal(one, np.repeat(expected[:1, :5], 3, axis=0))
 
 
-def test_random_streams_are_bit_identical_to_hfv_gym_streams():
+def test_expm6_of_a_matrix_does_not_depend_on_the_rest_of_the_stack():
+    """A structured matrix after a general one in the same stack: the products skip the
+    structural zeros, so the work arrays must not carry the general matrix's entries over."""
+    p = hfv_gym.make_params()
+    A, B = linear_model(p, 0.0, p.Iy0, 0.01)
+    plant = augmented_matrix(A, B, np.full(3, 0.07), 1.0) * 0.01
+    general = np.random.default_rng(4).normal(size=(6, 6))
+    stack = np.stack([general, plant, plant * 3.0])
+    together = np.empty_like(stack)
+    compiled.expm6_stack(stack, together)
+    for b in range(3):
+        alone = np.empty((1, 6, 6))
+        compiled.expm6_stack(stack[b : b + 1], alone)
+        assert np.array_equal(together[b], alone[0])
+        ref = scipy.linalg.expm(stack[b])
+        assert np.abs(together[b] - ref).max() < 1e-12 * np.abs(ref).max()
+
+
+def test_random_streams_are_bit_identical_to_hfv_gym_streams(numba_threads):
     keys, episodes = np.array([0, 7, 2**40 + 3]), np.array([0, 5, 123])
     expected = streams.noise_keys(keys, episodes)
     got = [compiled.noise_key(int(k), int(e)) for k, e in zip(keys, episodes)]
@@ -65,8 +97,7 @@ def test_random_streams_are_bit_identical_to_hfv_gym_streams():
     many_keys, many_episodes = np.arange(3000) * 977 + 2**40, np.arange(3000) % 13
     expected_uniforms = streams.uniforms(many_keys, many_episodes, 11)
     for threads in (1, compiled.nb.config.NUMBA_NUM_THREADS):  # 3000 draws: threaded if > 1
-        compiled.nb.set_num_threads(threads)
-        got = compiled.uniforms(many_keys, many_episodes, 11)
+        got = compiled.uniforms(many_keys, many_episodes, 11, threads)
         assert np.array_equal(got, expected_uniforms)
     steps = np.array([0, 1, 17, 1999])
     for key in expected:
@@ -161,13 +192,19 @@ def test_threaded_step_gives_the_serial_results(n, steps):
         assert np.array_equal(i1["state"], i2["state"])
 
 
-def test_threads_by_default_only_for_large_batches():
-    cores = compiled.nb.config.NUMBA_NUM_THREADS
+def test_threads_by_default_only_for_large_batches(numba_threads):
     large = HFVVectorEnv.THREADS_FROM_NUM_ENVS
-    assert HFVVectorEnv(num_envs=large - 1).num_threads == 1
-    assert HFVVectorEnv(num_envs=large).num_threads == cores
-    assert HFVVectorEnv(num_envs=large, num_threads=1).num_threads == 1
+    assert HFVVectorEnv(num_envs=large - 1, backend="numba").num_threads == 1
+    assert HFVVectorEnv(num_envs=large, backend="numba").num_threads == numba_threads
+    assert HFVVectorEnv(num_envs=large, backend="numba", num_threads=1).num_threads == 1
     assert HFVVectorEnv(num_envs=large, backend="numpy").num_threads == 1
+    # A one-thread environment leaves numba's thread count (the user's) as it found it.
+    compiled.nb.set_num_threads(numba_threads)
+    env = HFVVectorEnv(num_envs=large, backend="numba", num_threads=1)
+    env.reset(seed=0)
+    for _ in range(100):
+        env.step(np.zeros((large, 1), dtype=np.float32))
+    assert compiled.nb.get_num_threads() == numba_threads
 
 
 def test_num_threads_is_validated():
