@@ -74,30 +74,36 @@ def _compile_variants(threads: int) -> dict:
 def _moving_pass(threads: int):
     """A pass over the same arrays that reads each record's hot fields (up to ``d_mu``), reads
     and writes the state and step counter, and writes every output, with no arithmetic to
-    speak of; called like :func:`hfv_gym.compiled.advance_envs`."""
+    speak of; called like :func:`hfv_gym.compiled.advance_envs`. The sizes are compile-time
+    constants, as the real pass's are, so its loops unroll alike."""
     import numba as nb
 
-    from hfv_gym.compiled import LAY_D_MU
+    from hfv_gym.compiled import N_INFO, N_S
+    from hfv_gym.observation import N_OBS
+    from hfv_gym.vector_env import EpisodeTable
+
+    hot = EpisodeTable.D_MU + 1  # the fields every step reads: the map up to d_mu
+    quads = hot // 4
 
     def moving(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, reward, term, trunc,
                info):  # fmt: skip
-        hot = lay[LAY_D_MU] + 1  # d_mu: the last field every step reads
-        n_s = S.shape[0]
         for i in nb.prange(S.shape[1]):
             s0 = s1 = s2 = s3 = 0.0
-            for f in range(0, hot - 3, 4):
+            for q in range(quads):
+                s0 += E[4 * q, i]
+                s1 += E[4 * q + 1, i]
+                s2 += E[4 * q + 2, i]
+                s3 += E[4 * q + 3, i]
+            for f in range(4 * quads, hot):
                 s0 += E[f, i]
-                s1 += E[f + 1, i]
-                s2 += E[f + 2, i]
-                s3 += E[f + 3, i]
             s = (s0 + s1) + (s2 + s3) + a[i]
-            for r in range(n_s):
+            for r in range(N_S):
                 S[r, i] = S[r, i] * 0.5 + s
             K[0, i] += 1
-            for c in range(obs.shape[1]):
-                obs[i, c] = S[c % n_s, i]
-            for c in range(info.shape[1]):
-                info[i, c] = S[c % n_s, i]
+            for c in range(N_OBS):
+                obs[i, c] = S[c if c < N_S else c - N_S, i]
+            for c in range(N_INFO):
+                info[i, c] = S[c, i]
             reward[i] = s
             term[i] = s > 1e300
             trunc[i] = False
