@@ -13,7 +13,8 @@ part's share of it), random actions on ``paper-hybrid`` as in ``perf``:
   read and written back, a fresh observation, ``info``, reward and flags written) with no
   arithmetic to speak of: what the memory alone costs at this N.
 
-Every figure is the best of ``rounds`` alternating rounds, like ``perf``'s. Needs numba.
+Every figure is the best of ``rounds`` alternating rounds, like ``perf``'s, each on its own
+(so the parts of the whole step need not add up to its best exactly). Needs numba.
 """
 
 from __future__ import annotations
@@ -147,13 +148,15 @@ def _split_ns(venv: HFVVectorEnv, actions: np.ndarray) -> dict[str, float]:
 
     venv._advance = timed(venv._advance, "pass")
     venv._refill = timed(venv._refill, "refill")
-    venv.reset(seed=0)
-    spent["pass"] = spent["refill"] = 0.0  # the reset's own share left out
-    tic = clock()
-    for a in actions:
-        venv.step(a)
-    whole = clock() - tic
-    del venv._advance, venv._refill
+    try:
+        venv.reset(seed=0)
+        spent["pass"] = spent["refill"] = 0.0  # the reset's own share left out
+        tic = clock()
+        for a in actions:
+            venv.step(a)
+        whole = clock() - tic
+    finally:
+        del venv._advance, venv._refill  # the class's methods again
     scale = 1e9 / actions.shape[0] / venv.num_envs
     return {
         "the whole step": whole * scale,
