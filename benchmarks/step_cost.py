@@ -4,6 +4,7 @@
 environment and step, each part beside CartPole-v1's whole step at the same N (``ratio`` is the
 part's share of it), random actions on ``paper-hybrid`` as in ``perf``:
 
+- how often episodes end (random actions crash the plant), against CartPole's rate;
 - the whole step, split into the compiled pass, starting episodes (building prefetched episodes,
   :meth:`HFVVectorEnv._refill`) and the rest (Python: the call, the output arrays, ``info``);
 - the compiled pass alone, and with one of its parts removed (the reward's ``exp``, the ``info``
@@ -30,6 +31,7 @@ from hfv_gym.perf_record import perf_record
 from hfv_gym.vector_env import HFVVectorEnv
 
 SCENARIO = "paper-hybrid"
+EPISODES = "episodes ended"  # per 1000 environment-steps: how often a new one must be built
 
 #: Lines cut from the pass's source for each ablation: (what is left out, substring of a line).
 ABLATIONS = (
@@ -148,17 +150,20 @@ def _split_ns(venv: HFVVectorEnv, actions: np.ndarray) -> dict[str, float]:
 
     venv._advance = timed(venv._advance, "pass")
     venv._refill = timed(venv._refill, "refill")
+    ended = 0
     try:
         venv.reset(seed=0)
         spent["pass"] = spent["refill"] = 0.0  # the reset's own share left out
         tic = clock()
         for a in actions:
-            venv.step(a)
+            _, _, terminated, truncated, _ = venv.step(a)
+            ended += int(np.count_nonzero(terminated | truncated))
         whole = clock() - tic
     finally:
         del venv._advance, venv._refill  # the class's methods again
     scale = 1e9 / actions.shape[0] / venv.num_envs
     return {
+        EPISODES: ended / actions.shape[0] / venv.num_envs * 1000.0,
         "the whole step": whole * scale,
         "of which the compiled pass": spent["pass"] * scale,
         "of which starting episodes": spent["refill"] * scale,
@@ -166,14 +171,19 @@ def _split_ns(venv: HFVVectorEnv, actions: np.ndarray) -> dict[str, float]:
     }
 
 
-def _cartpole_ns(n: int, steps: int) -> float:
+def _cartpole(n: int, steps: int) -> tuple[float, float]:
+    """CartPole-v1's native vector env, random actions: (ns per environment-step, episodes
+    ended per 1000 environment-steps)."""
     venv = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
     actions = np.random.default_rng(0).integers(0, 2, (steps, n))
     venv.reset(seed=0)
+    ended = 0
     tic = time.perf_counter()
     for a in actions:
-        venv.step(a)
-    return (time.perf_counter() - tic) / steps / n * 1e9
+        _, _, terminated, truncated, _ = venv.step(a)
+        ended += int(np.count_nonzero(terminated | truncated))
+    spent = time.perf_counter() - tic
+    return spent / steps / n * 1e9, ended / steps / n * 1000.0
 
 
 def cost_figures(ns=(1024, 8192), threads=(1, 2), rounds: int = 5, steps: int = 300) -> list:
@@ -191,17 +201,25 @@ def cost_figures(ns=(1024, 8192), threads=(1, 2), rounds: int = 5, steps: int = 
             best: dict[str, float] = {}
             cartpole = np.inf
             for _ in range(rounds):
-                for part, ns_ in _split_ns(venv, actions).items():
+                split = _split_ns(venv, actions)
+                episodes = split.pop(EPISODES)  # the same in every round (same seeds)
+                for part, ns_ in split.items():
                     best[part] = min(best.get(part, np.inf), ns_)
                 for name, kernel in variants.items():
                     if t > 1:
                         venv._kernels.use_threads(t)
                     ns_ = _kernel_ns(venv, kernel, actions[:, :, 0])
                     best[name] = min(best.get(name, np.inf), ns_)
-                cartpole = min(cartpole, _cartpole_ns(n, steps))
+                cartpole_ns, cartpole_episodes = _cartpole(n, steps)
+                cartpole = min(cartpole, cartpole_ns)
+            setup = f"N = {n}, {t} thread{'s' if t > 1 else ''} ({SCENARIO})"
+            records.append(perf_record(
+                f"{EPISODES}, {setup}", "per 1000 env-steps", episodes,
+                f"CartPole-v1 native vector env, random actions, N = {n}", cartpole_episodes,
+                "report",
+            ))  # fmt: skip
             anchor = f"CartPole-v1 native vector env, whole step, N = {n}"
             for part, value in best.items():
-                figure = f"{part}, N = {n}, {t} thread{'s' if t > 1 else ''} ({SCENARIO})"
-                records.append(perf_record(figure, "ns/env-step", value, anchor, cartpole,
-                                           "report"))  # fmt: skip
+                records.append(perf_record(f"{part}, {setup}", "ns/env-step", value, anchor,
+                                           cartpole, "report"))  # fmt: skip
     return records

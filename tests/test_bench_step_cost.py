@@ -28,13 +28,15 @@ def test_every_ablation_still_cuts_something_from_the_compiled_pass():
 def test_cost_figures_name_every_part_for_each_n_and_thread_count():
     records = step_cost.cost_figures(ns=(16,), threads=(1,), rounds=1, steps=20)
     names = [r["figure"].split(", N = ")[0] for r in records]
-    assert names[:4] == ["the whole step", "of which the compiled pass",
+    assert names[:5] == ["episodes ended", "the whole step", "of which the compiled pass",
                          "of which starting episodes", "of which the rest (Python)"]  # fmt: skip
     assert "a pass that only moves the step's bytes" in names
     assert sum("without" in name for name in names) == len(step_cost.ABLATIONS)
     assert all(np.isfinite(r["ours"]) and r["ours"] >= 0 for r in records)  # 0: no refill due
-    assert records[0]["ours"] > 0
-    assert all(r["unit"] == "ns/env-step" and r["goal"] == "report" for r in records)
+    assert records[1]["ours"] > 0
+    assert records[0]["unit"] == "per 1000 env-steps"
+    assert all(r["unit"] == "ns/env-step" for r in records[1:])
+    assert all(r["goal"] == "report" for r in records)
 
 
 def test_cost_command_writes_json_and_rejects_bad_counts(tmp_path, capsys):
@@ -42,6 +44,6 @@ def test_cost_command_writes_json_and_rejects_bad_counts(tmp_path, capsys):
     assert main(["cost", "--num-envs", "8", "--threads", "1", "--rounds", "1",
                  "--json", str(out)]) == 0  # fmt: skip
     payload = json.loads(out.read_text())
-    assert payload["commit"] and len(payload["records"]) == 9
+    assert payload["commit"] and len(payload["records"]) == 10
     assert main(["cost", "--num-envs", "0"]) == 2
     assert "--num-envs must be >= 1, got 0" in capsys.readouterr().err
