@@ -28,7 +28,7 @@ import numpy as np
 import hfv_gym
 from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.perf_record import perf_record
-from hfv_gym.vector_env import default_threads
+from hfv_gym.vector_env import HFVVectorEnv, default_threads
 
 Record = dict
 
@@ -158,7 +158,7 @@ def env_figures(
     for backend, threads in setups:
         default = threads is None or not compiled
         for n in (1, 64, 1024, 8192):
-            if not default and n < 1024:
+            if not default and n < HFVVectorEnv.THREADS_FROM_NUM_ENVS:
                 continue  # the same configuration as the default's below its thread threshold
             ours, anchor = _best_pair(
                 n, scenario, repeats, quick, _vector_steps_per_second, backend, threads

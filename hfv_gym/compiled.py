@@ -77,12 +77,17 @@ def _mix(x):
     return x ^ (x >> _S31)
 
 
+@nb.njit(cache=True, inline="always")
+def _episode_hash(key, episode):
+    """The hash of ``(key, episode)`` that every stream of an episode continues from."""
+    h = _mix(np.uint64(0) ^ (np.uint64(key) + _GOLDEN))
+    return _mix(h ^ (np.uint64(episode) + _GOLDEN))
+
+
 @nb.njit(cache=True)
 def noise_key(key, episode):
     """``hfv_gym.streams.noise_keys`` for one (key, episode)."""
-    h = _mix(np.uint64(0) ^ (np.uint64(key) + _GOLDEN))
-    h = _mix(h ^ (np.uint64(episode) + _GOLDEN))
-    return _mix(h ^ (_DOMAIN_NOISE + _GOLDEN))
+    return _mix(_episode_hash(key, episode) ^ (_DOMAIN_NOISE + _GOLDEN))
 
 
 @nb.njit(cache=True, inline="always")
@@ -276,8 +281,7 @@ def _uniforms(keys, episodes, out):
     bit for bit: the same hash chain per entry, one pass."""
     count = out.shape[1]
     for j in nb.prange(out.shape[0]):  # a plain range on one thread
-        h = _mix(np.uint64(0) ^ (np.uint64(keys[j]) + _GOLDEN))
-        h = _mix(h ^ (np.uint64(episodes[j]) + _GOLDEN))
+        h = _episode_hash(keys[j], episodes[j])
         for c in range(count):
             out[j, c] = np.float64(_mix(h ^ (np.uint64(c) + _GOLDEN)) >> _S11) * _TWO_M53
 

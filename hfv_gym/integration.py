@@ -123,21 +123,21 @@ def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1
     ``threads`` threads: the same augmented matrix and exponential as below, without the
     intermediate arrays.
     """
+    n = len(A) if np.ndim(A) == 3 else None
+    if n is not None and out is not None and (out.shape != (n, N_Z, 6) or out.dtype != np.float64):
+        raise ValueError(f"out must be float64 of shape {(n, N_Z, 6)}, got {out.dtype} {out.shape}")
     compiled = backend.kernels()
-    if compiled is None or np.ndim(A) != 3:
+    if compiled is None or n is None:
         Phi = expm_batched(augmented_matrix(A, B, amplitude, omega) * dt)[..., :N_Z, :]
         if out is None:
             return Phi
         out[...] = Phi
         return out
-    n = len(A)
     if out is None:
         out = np.empty((n, N_Z, 6))
-    elif out.shape != (n, N_Z, 6) or out.dtype != np.float64:
-        raise ValueError(f"out must be float64 of shape {(n, N_Z, 6)}, got {out.dtype} {out.shape}")
 
-    def batch(x, shape):  # a writable C-ordered copy: one compiled signature for every caller
-        return np.array(np.broadcast_to(x, shape), dtype=np.float64, order="C")
+    def batch(x, shape):  # float64, C-ordered, writable (one compiled signature); copied if not
+        return np.require(np.broadcast_to(x, shape), np.float64, ["C", "W"])
 
     compiled.zoh_maps(batch(A, (n, 3, 3)), batch(B, (n, 3, 1)), batch(amplitude, (n, 3)),
                       batch(omega, (n,)), float(dt), out, threads)  # fmt: skip
