@@ -254,26 +254,136 @@ def expm6_stack(Ms, out):
 
 #: Maps per iteration of the parallel loop (numba hoists the work arrays: one set per thread).
 ZOH_CHUNK = 64
+#: Maps computed side by side: the work arrays are ``(6, 6, ZOH_LANES)``, so every entry of a
+#: product is one loop over the lanes, which the compiler turns into vector instructions.
+ZOH_LANES = 16
+
+
+@nb.njit(cache=True, inline="always")
+def _matmul6_lanes(X, Y, out, lanes):
+    """``out[:, :, l] = X[:, :, l] @ Y[:, :, l]`` for ``l < lanes``: :func:`_matmul6`'s
+    structured product (same terms, same order), lane by lane."""
+    for i in range(3):
+        for j in range(3):
+            for l in range(lanes):
+                out[i, j, l] = X[i, 0, l] * Y[0, j, l] + X[i, 1, l] * Y[1, j, l] + X[i, 2, l] * Y[2, j, l]
+        for j in range(3, 5):
+            for l in range(lanes):
+                out[i, j, l] = (
+                    X[i, 0, l] * Y[0, j, l] + X[i, 1, l] * Y[1, j, l] + X[i, 2, l] * Y[2, j, l]
+                    + X[i, 3, l] * Y[3, j, l] + X[i, 4, l] * Y[4, j, l]
+                )  # fmt: skip
+        for l in range(lanes):
+            out[i, 5, l] = (
+                X[i, 0, l] * Y[0, 5, l] + X[i, 1, l] * Y[1, 5, l] + X[i, 2, l] * Y[2, 5, l]
+                + X[i, 5, l] * Y[5, 5, l]
+            )  # fmt: skip
+    for i in range(3, 5):
+        for j in range(3, 5):
+            for l in range(lanes):
+                out[i, j, l] = X[i, 3, l] * Y[3, j, l] + X[i, 4, l] * Y[4, j, l]
+    for l in range(lanes):
+        out[5, 5, l] = X[5, 5, l] * Y[5, 5, l]
+
+
+@nb.njit(cache=True, inline="always")
+def _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squarings):
+    """``out[first + l] = zoh_transition(...)[first + l]`` for ``l < lanes``: :func:`_expm6` on
+    the augmented matrix times ``dt``, lane-wise. Each lane is balanced, scaled and squared as
+    :func:`_expm6` does it alone (a lane that needs fewer squarings than another keeps its
+    value), with the same operations in the same order: the same bits. ``W`` ``(8, 6, 6,
+    ZOH_LANES)`` holds M, X, X2, X3, X4, P, T and a squaring's product; structural zeros are
+    never written, so ``W`` must start zeroed."""
+    c = _TAYLOR
+    M, X, X2, X3, X4, P, T, T2 = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7]
+    most = 0
+    for l in range(lanes):  # the augmented matrix, its balancing and scaling, lane by lane
+        b = first + l
+        for i in range(3):
+            for j in range(3):
+                M[i, j, l] = A[b, i, j] * dt
+            M[i, 3, l] = amplitude[b, i] * dt
+            M[i, 5, l] = B[b, i, 0] * dt
+        M[3, 4, l] = omega[b] * dt
+        M[4, 3, l] = -omega[b] * dt
+        for i in range(6):
+            d[i, l] = 1.0
+        col = abs(M[0, 5, l]) + abs(M[1, 5, l]) + abs(M[2, 5, l])
+        if col > _LONE_NORM:
+            d[5, l] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
+        r = abs(M[1, 0, l]) + abs(M[1, 3, l]) + abs(M[1, 4, l]) + abs(M[1, 5, l]) * d[5, l]
+        col = abs(M[0, 1, l])
+        if r > 0.0 and col > 0.0:
+            d[1, l] = d[2, l] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
+        for i in range(6):
+            inv_d[i, l] = 1.0 / d[i, l]
+        norm = 0.0
+        for j in range(6):
+            s = 0.0
+            for i in range(6):
+                X[i, j, l] = M[i, j, l] * (d[j, l] * inv_d[i, l])
+                s += abs(X[i, j, l])
+            norm = max(norm, s)
+        k = 0
+        if norm > 0.25:
+            k = _pow2_exponent(norm / 0.25)
+            for i in range(6):
+                for j in range(6):
+                    X[i, j, l] = math.ldexp(X[i, j, l], -k)
+        squarings[l] = k
+        most = max(most, k)
+    # Degree-12 Taylor by Paterson-Stockmeyer, as in _expm6, every lane at once.
+    _matmul6_lanes(X, X, X2, lanes)
+    _matmul6_lanes(X2, X, X3, lanes)
+    _matmul6_lanes(X2, X2, X4, lanes)
+    for i in range(6):
+        for j in range(6):
+            for l in range(lanes):
+                P[i, j, l] = (c[9] * X[i, j, l] + c[10] * X2[i, j, l] + c[11] * X3[i, j, l]
+                              + c[12] * X4[i, j, l])  # fmt: skip
+        for l in range(lanes):
+            P[i, i, l] += c[8]
+    _matmul6_lanes(X4, P, T, lanes)
+    for i in range(6):
+        for j in range(6):
+            for l in range(lanes):
+                P[i, j, l] = c[5] * X[i, j, l] + c[6] * X2[i, j, l] + c[7] * X3[i, j, l] + T[i, j, l]
+        for l in range(lanes):
+            P[i, i, l] += c[4]
+    _matmul6_lanes(X4, P, T, lanes)
+    for i in range(6):
+        for j in range(6):
+            for l in range(lanes):
+                T[i, j, l] = c[1] * X[i, j, l] + c[2] * X2[i, j, l] + c[3] * X3[i, j, l] + T[i, j, l]
+        for l in range(lanes):
+            T[i, i, l] += c[0]
+    for s in range(most):
+        _matmul6_lanes(T, T, T2, lanes)
+        for i in range(6):
+            for j in range(6):
+                for l in range(lanes):
+                    T[i, j, l] = T2[i, j, l] if s < squarings[l] else T[i, j, l]
+    for l in range(lanes):
+        for i in range(5):
+            for j in range(6):
+                out[first + l, i, j] = T[i, j, l] * (d[i, l] * inv_d[j, l])
 
 
 def _zoh_maps(A, B, amplitude, omega, dt, out):
     """``out[b] = zoh_transition(...)[b]`` (``(n, 5, 6)``, any strides) from ``A`` ``(n, 3, 3)``,
     ``B`` ``(n, 3, 1)``, ``amplitude`` ``(n, 3)``, ``omega`` ``(n,)``: the augmented matrix of
-    :func:`hfv_gym.integration.augmented_matrix` times ``dt``, entry by entry, then
-    :func:`_expm6`; written straight into ``out`` (rows of the episode table)."""
+    :func:`hfv_gym.integration.augmented_matrix` times ``dt`` and its exponential
+    (:func:`_zoh_lanes`), written straight into ``out`` (rows of the episode table)."""
     n = A.shape[0]
     for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
-        M = np.zeros((6, 6))
-        X, X2, X3, X4, P, T, d, inv_d = _expm_scratch()
-        for b in range(chunk * ZOH_CHUNK, min(n, (chunk + 1) * ZOH_CHUNK)):
-            for i in range(3):
-                for j in range(3):
-                    M[i, j] = A[b, i, j] * dt
-                M[i, 3] = amplitude[b, i] * dt
-                M[i, 5] = B[b, i, 0] * dt
-            M[3, 4] = omega[b] * dt
-            M[4, 3] = -omega[b] * dt
-            _expm6(M, out[b], 5, X, X2, X3, X4, P, T, d, inv_d)
+        W = np.zeros((8, 6, 6, ZOH_LANES))
+        d = np.empty((6, ZOH_LANES))
+        inv_d = np.empty((6, ZOH_LANES))
+        squarings = np.empty(ZOH_LANES, dtype=np.int64)
+        stop = min(n, (chunk + 1) * ZOH_CHUNK)
+        for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
+            lanes = min(ZOH_LANES, stop - first)
+            _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squarings)
 
 
 def _uniforms(keys, episodes, out):

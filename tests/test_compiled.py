@@ -46,17 +46,23 @@ def numba_threads():
 
 
 def test_zoh_maps_are_the_exponential_of_the_augmented_matrix_written_in_place(numba_threads):
-    """The fused maps (zoh_transition with numba) equal expm6_stack on the augmented matrix
-    bit for bit, on one thread or all, written into a strided view (rows of a table)."""
+    """The fused maps (zoh_transition with numba, computed ZOH_LANES at a time) equal
+    expm6_stack on the augmented matrix bit for bit, on one thread or all, written into a
+    strided view (rows of a table); n is not a multiple of the lanes, and in the second case
+    the lanes of one batch need different numbers of squarings (omega over four decades)."""
     p = hfv_gym.make_params()
     rng = np.random.default_rng(1)
-    n, dt = 1000, 0.01
+    n = 1000
     A, B = linear_model(p, rng.uniform(-p.dS_max, p.dS_max, n), p.Iy0 * rng.uniform(0.6, 1.4, n),
                         rng.uniform(-0.02, 0.02, n))  # fmt: skip
     amplitude, omega = rng.uniform(-0.15, 0.15, (n, 3)), rng.uniform(0.5, 3, n)
-    M = augmented_matrix(A, B, amplitude, omega) * dt
-    expected = np.empty_like(M)
-    compiled.expm6_stack(M, expected)
+    spread = rng.permutation(np.geomspace(0.1, 1000.0, n))
+    for frequencies, dt in ((spread, 0.3), (omega, 0.01)):
+        M = augmented_matrix(A, B, amplitude, frequencies) * dt
+        expected = np.empty_like(M)
+        compiled.expm6_stack(M, expected)
+        got = zoh_transition(A, B, amplitude, frequencies, dt)
+        assert np.array_equal(got, expected[:, :5])
     for threads in (1, numba_threads):
         records = np.full((n, 40), np.nan)
         compiled.zoh_maps(A, B, amplitude, omega, dt, records[:, 3:33].reshape(n, 5, 6), threads)
