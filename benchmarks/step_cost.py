@@ -75,7 +75,7 @@ def _compile_variants(threads: int) -> dict:
 
 
 def _moving_pass(threads: int):
-    """A pass over the same arrays that reads each record's hot fields (up to ``d_mu``), reads
+    """A pass over the same arrays that reads each record's hot fields (the rows of ``E``), reads
     and writes the state and step counter, and writes every output, with no arithmetic to
     speak of; called like :func:`hfv_gym.compiled.advance_envs`. The sizes are compile-time
     constants, as the real pass's are, so its loops unroll alike."""
@@ -85,7 +85,7 @@ def _moving_pass(threads: int):
     from hfv_gym.observation import N_OBS
     from hfv_gym.vector_env import EpisodeTable
 
-    hot = EpisodeTable.D_MU + 1  # the fields every step reads: the map up to d_mu
+    hot = EpisodeTable.HOT  # the fields every step reads (the environment's E)
     quads = hot // 4
 
     def moving(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, reward, term, trunc,

@@ -10,9 +10,11 @@ arithmetic in the same order, IEEE double without fast-math, so both paths agree
 Arrays are indexed ``[row, env]`` as in :mod:`hfv_gym.vector_env` but stored env-major (the
 vector environment hands in transposed views), so one environment's record is contiguous:
 
-- ``E`` ``(F, N)``: the running episodes' constants, rows of ``vector_env.EpisodeTable``;
-  ``pool`` ``(Q, F, N)``: prefetched episodes, episode ``e`` of environment ``i`` in slot
-  ``e % Q``.
+- ``pool`` ``(Q, F, N)``: whole episode records (the rows of ``vector_env.EpisodeTable``),
+  episode ``e`` of environment ``i`` in slot ``e % Q``: the running one and those prefetched
+  after it. ``E`` ``(H, N)``: a copy of the running episodes' first ``H = EpisodeTable.HOT``
+  rows, the fields every step reads (the map, updated once the morph settles), so a step
+  streams only those; the rest (initial state, commands) is read from the pool.
 - ``S`` ``(N_S, N)`` float state, rows ``S_*`` below; ``K`` ``(N_K, N)`` int64 counters, rows
   ``K_*``; ``flags`` ``(2, N)`` uint8; ``nkey`` ``(N,)`` uint64 measurement-noise keys.
 - ``cfg``: the configuration as floats (``CFG_*``); ``lay``: the table's row offsets (``LAY_*``),
@@ -526,7 +528,7 @@ def _advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewa
     noise_row = lay[LAY_NOISE]
     cmd_t_row = lay[LAY_CMD_T]
     cmd_v_row = lay[LAY_CMD_V]
-    F = E.shape[0]
+    H = E.shape[0]  # the hot fields; the rest is read from the episode's record in the pool
     pending = 0
     done = 0
     starving = 0
@@ -546,7 +548,7 @@ def _advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewa
                 e = K[K_EPISODE, i] + 1
                 K[K_EPISODE, i] = e
                 slot = e % Q
-                for f in range(F):
+                for f in range(H):
                     E[f, i] = pool[slot, f, i]
                 if K[K_BUILT, i] < e + 1:
                     starving += 1
@@ -583,15 +585,16 @@ def _advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewa
                 )  # fmt: skip
             S[S_Z + 3, i] = E[phi + 21, i] * z3 + E[phi + 22, i] * z4
             S[S_Z + 4, i] = E[phi + 27, i] * z3 + E[phi + 28, i] * z4
+        record = K[K_EPISODE, i] % Q  # the running episode's slot in the pool
         if at_reset:  # the state of HFVVectorEnv._reset_envs
             for r in range(5):
-                S[S_Z + r, i] = E[z0_row + r, i]
-            S[S_DS, i] = E[ds0_row, i]
+                S[S_Z + r, i] = pool[record, z0_row + r, i]
+            S[S_DS, i] = pool[record, ds0_row, i]
             S[S_U, i] = 0.0
             S[S_A_PREV, i] = 0.0
             for ch in range(3):
                 S[S_XC + ch, i] = 0.0
-            S[S_NEXT_CMD, i] = E[cmd_t_row, i]
+            S[S_NEXT_CMD, i] = pool[record, cmd_t_row, i]
             k = 0
             if noisy:
                 nkey[i] = noise_key(K[K_KEY, i], K[K_EPISODE, i])
@@ -603,11 +606,11 @@ def _advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, rewa
         if t >= S[S_NEXT_CMD, i] - 1e-9:
             j = -1
             for m in range(M):
-                if E[cmd_t_row + m, i] <= t + 1e-9:
+                if pool[record, cmd_t_row + m, i] <= t + 1e-9:
                     j += 1
             for ch in range(3):
-                S[S_XC + ch, i] = E[cmd_v_row + 3 * j + ch, i]
-            S[S_NEXT_CMD, i] = E[cmd_t_row + j + 1, i] if j + 1 < M else np.inf
+                S[S_XC + ch, i] = pool[record, cmd_v_row + 3 * j + ch, i]
+            S[S_NEXT_CMD, i] = pool[record, cmd_t_row + j + 1, i] if j + 1 < M else np.inf
         # -- measurement, observation, info (HFVVectorEnv._observe, _info) --------------------
         h_step = _mix(nkey[i] ^ (np.uint64(k) + _GOLDEN)) if noisy else np.uint64(0)
         tracking = 0.0

@@ -45,13 +45,14 @@ from hfv_gym.streams import noise_keys, normals, uniforms
 class EpisodeTable:
     """The constants of ``n`` episodes as the rows of one ``(F, n)`` array, one column each.
 
-    Rows: first what every step reads, in one run of memory: the one-step map ``Phi`` (30,
-    row-major 5x6), the window in which the morph still needs substeps (start and settle times;
-    both inf once it has settled), disturbance amplitude (3), inertia, ``d_mu``, sensor noise
-    (3); then what only a reset reads: ``z0`` (5), ``dS`` at t = 0, disturbance frequency and
-    phase, morph amplitude, the morph time of the draw, command times (M) and values (3M,
-    row-major Mx3).
-    Copying a column starts an episode: one operation, whatever the number of fields.
+    Rows: first (``[0, HOT)``) what every step reads, in one run of memory: the one-step map
+    ``Phi`` (30, row-major 5x6), the window in which the morph still needs substeps (start and
+    settle times; both inf once it has settled), disturbance amplitude (3), inertia, ``d_mu``,
+    sensor noise (3); then what only a reset, a command change or the morph reads: ``z0`` (5),
+    ``dS`` at t = 0, disturbance frequency and phase, morph amplitude, the morph time of the
+    draw, command times (M) and values (3M, row-major Mx3).
+    Copying a column starts an episode: one operation, whatever the number of fields (the
+    compiled step copies the hot rows and reads the rest where the episode was built).
     """
 
     PHI = slice(0, 30)
@@ -59,6 +60,7 @@ class EpisodeTable:
     AMP = slice(32, 35)
     INERTIA, D_MU = 35, 36
     NOISE = slice(37, 40)
+    HOT = 40  # rows [0, HOT): what every step reads
     Z0 = slice(40, 45)
     DS0, FREQ, PHASE, MORPH_AMP, MORPH_TIME = 45, 46, 47, 48, 49
 
@@ -248,7 +250,16 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     @property
     def draws(self) -> DrawBatch:
         """The current episodes' draws (hidden truth: for evaluation and logging only)."""
-        return self._table.draws(self._E)
+        return self._table.draws(self._running(np.arange(self.num_envs)))
+
+    def _running(self, idx: np.ndarray) -> np.ndarray:
+        """The table columns ``(F, len(idx))`` of the running episodes of ``idx``: the numpy
+        path's ``_E``; the compiled path's hot rows ``_E`` over the rest of their records."""
+        if self._kernels is None:
+            return self._E[:, idx]
+        columns = self._pool[self._episodes[idx] % self._Q, :, idx].T.copy()
+        columns[: self._table.HOT] = self._E[:, idx]
+        return columns
 
     @property
     def _morph_start(self) -> np.ndarray:
@@ -467,7 +478,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         and ``dS`` at its end (eq 80); once the morph has settled, the post-morph one-step map
         replaces the episode's map in the table (both backends)."""
         cfg, T = self.config, self._table
-        draws = T.draws(self._E[:, idx])
+        draws = T.draws(self._running(idx))
         z_new = morph_step(cfg.params, draws, cfg.morph_rate, t0, cfg.dt, z, u)
         t1 = t0 + cfg.dt
         dS = np.where(
@@ -479,7 +490,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         settled = t1 >= draws.morph_time + MORPH_SETTLED / cfg.morph_rate
         if settled.any():
             done = idx[settled]
-            after = T.draws(self._E[:, done])
+            after = T.draws(self._running(done))
             Phi = episode_map(cfg, after, after.morph_amplitude)
             self._E[T.PHI.start : T.PHI.stop, done] = Phi.reshape(len(done), 30).T
             self._E[T.MORPH_START, done] = np.inf
@@ -555,19 +566,19 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     # -- compiled backend (hfv_gym.compiled) -------------------------------------------------
 
     #: Prefetched episodes per sub-environment: the pool is refilled, in one batched build, when
-    #: a sub-environment has used all of its own.
+    #: a sub-environment has used all of its own. The pool holds them and the running episode.
     PREFETCH_DEPTH = 2
 
     def _init_compiled(self) -> None:
         """State of the compiled step: the layouts of :mod:`hfv_gym.compiled`."""
         kc, N, cfg, T = self._kernels, self.num_envs, self.config, self._table
-        self._Q = self.PREFETCH_DEPTH
+        self._Q = self.PREFETCH_DEPTH + 1  # pool slots: the running episode's and the prefetched
         threaded = self.num_threads > 1
         self._kernel = kc.advance_envs_threaded if threaded else kc.advance_envs
         # Indexed [row, env] like the numpy path's arrays but stored env-major (transposed
         # views): the kernel then reads each environment's record from one place in memory.
         self._S = np.zeros((N, kc.N_S)).T
-        self._E = np.ascontiguousarray(T.empty(N).T).T
+        self._E = np.ascontiguousarray(T.empty(N)[: T.HOT].T).T  # the running episodes' hot rows
         self._K = np.zeros((kc.N_K, N), dtype=np.int64)
         self._K[kc.K_BUILT] = -1  # no episode prefetched yet
         self._keys = self._K[kc.K_KEY]  # views: the seeding code writes through them
@@ -623,13 +634,15 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         K[kc.K_BUILT, reseeded] = -1  # a new key invalidates what was prefetched
         self._flags[:] = 0
         everyone = np.arange(N)
+        running = K[kc.K_EPISODE] % self._Q
         if forced is not None:
-            self._E[:] = self._table.build(self.config, forced)
+            kc.store_columns(self._table.build(self.config, forced, self._threads),
+                             self._pool_records, running, everyone, self._threads)  # fmt: skip
             np.maximum(K[kc.K_BUILT], K[kc.K_EPISODE], out=K[kc.K_BUILT])
             self._refill(1, 1)
         else:
             self._refill(0, 1)
-            self._E[:] = self._pool[K[kc.K_EPISODE] % self._Q, :, everyone].T
+        self._E[:] = self._pool[running, : self._table.HOT, everyone].T
         obs, reward, terminated, truncated, info = self._outputs()
         self._advance(kc.MODE_BEGIN, np.ones(N, dtype=bool), obs, reward, terminated, truncated,
                       info)  # fmt: skip
@@ -674,7 +687,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             starving += self._advance(kc.MODE_RESTART, finished, *out)[3]
             result = {**self._info_from(info), **final}
         if starving:
-            self._refill(1, self._Q)
+            self._refill(1, self._Q - 1)
         return obs, reward, terminated, truncated, result
 
     def _morph_compiled(self) -> None:
