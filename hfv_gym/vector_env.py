@@ -635,13 +635,15 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._flags[:] = 0
         everyone = np.arange(N)
         running = K[kc.K_EPISODE] % self._Q
+        # The pool is filled at once: the running episode and PREFETCH_DEPTH after it (not
+        # topped up by the first step that ends an episode).
         if forced is not None:
             kc.store_columns(self._table.build(self.config, forced, self._threads),
                              self._pool_records, running, everyone, self._threads)  # fmt: skip
             np.maximum(K[kc.K_BUILT], K[kc.K_EPISODE], out=K[kc.K_BUILT])
-            self._refill(1, 1)
+            self._refill(1, self._Q - 1)
         else:
-            self._refill(0, 1)
+            self._refill(0, self._Q - 1)
         self._E[:] = self._pool[running, : self._table.HOT, everyone].T
         obs, reward, terminated, truncated, info = self._outputs()
         self._advance(kc.MODE_BEGIN, np.ones(N, dtype=bool), obs, reward, terminated, truncated,

@@ -142,13 +142,17 @@ def test_numba_and_numpy_backends_agree(scenario, mode):
 
 
 def test_random_actions_crash_and_refill_the_episode_pool():
-    """Random actions crash episodes every few dozen steps: the pool is refilled in batches and
-    every episode still comes from its own (seed, episode) stream."""
+    """Random actions crash episodes every few dozen steps: the pool, full from the reset on
+    (the running episode and PREFETCH_DEPTH after it), is refilled in batches and every episode
+    still comes from its own (seed, episode) stream."""
     n = 16
     env = HFVVectorEnv(num_envs=n, scenario="paper-hybrid", backend="numba")
     ref = HFVVectorEnv(num_envs=n, scenario="paper-hybrid", backend="numpy")
     rng = np.random.default_rng(1)
     env.reset(seed=3), ref.reset(seed=3)
+    built = env._K[compiled.K_BUILT]
+    assert np.array_equal(built, env._episodes + env.PREFETCH_DEPTH)
+    assert env.draws.inertia.tolist() == ref.draws.inertia.tolist()
     for _ in range(600):
         a = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
         _, r1, t1, _, i1 = env.step(a)
