@@ -289,6 +289,19 @@ def _matmul6_lanes(X, Y, out, lanes):
 
 
 @nb.njit(cache=True, inline="always")
+def _taylor_terms_lanes(out, X, X2, X3, Y, a, b, c, w, diagonal, lanes):
+    """``out = a X + b X2 + c X3 + w Y + diagonal I`` lane by lane, summed in that order (``w``
+    = 1 leaves ``Y`` exact; ``out`` may be ``Y``): one Paterson-Stockmeyer step of
+    :func:`_expm6`."""
+    for i in range(6):
+        for j in range(6):
+            for l in range(lanes):
+                out[i, j, l] = a * X[i, j, l] + b * X2[i, j, l] + c * X3[i, j, l] + w * Y[i, j, l]
+        for l in range(lanes):
+            out[i, i, l] += diagonal
+
+
+@nb.njit(cache=True, inline="always")
 def _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squarings):
     """``out[first + l] = zoh_transition(...)[first + l]`` for ``l < lanes``: :func:`_expm6` on
     the augmented matrix times ``dt``, lane-wise. Each lane is balanced, scaled and squared as
@@ -338,27 +351,11 @@ def _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squar
     _matmul6_lanes(X, X, X2, lanes)
     _matmul6_lanes(X2, X, X3, lanes)
     _matmul6_lanes(X2, X2, X4, lanes)
-    for i in range(6):
-        for j in range(6):
-            for l in range(lanes):
-                P[i, j, l] = (c[9] * X[i, j, l] + c[10] * X2[i, j, l] + c[11] * X3[i, j, l]
-                              + c[12] * X4[i, j, l])  # fmt: skip
-        for l in range(lanes):
-            P[i, i, l] += c[8]
+    _taylor_terms_lanes(P, X, X2, X3, X4, c[9], c[10], c[11], c[12], c[8], lanes)
     _matmul6_lanes(X4, P, T, lanes)
-    for i in range(6):
-        for j in range(6):
-            for l in range(lanes):
-                P[i, j, l] = c[5] * X[i, j, l] + c[6] * X2[i, j, l] + c[7] * X3[i, j, l] + T[i, j, l]
-        for l in range(lanes):
-            P[i, i, l] += c[4]
+    _taylor_terms_lanes(P, X, X2, X3, T, c[5], c[6], c[7], 1.0, c[4], lanes)
     _matmul6_lanes(X4, P, T, lanes)
-    for i in range(6):
-        for j in range(6):
-            for l in range(lanes):
-                T[i, j, l] = c[1] * X[i, j, l] + c[2] * X2[i, j, l] + c[3] * X3[i, j, l] + T[i, j, l]
-        for l in range(lanes):
-            T[i, i, l] += c[0]
+    _taylor_terms_lanes(T, X, X2, X3, T, c[1], c[2], c[3], 1.0, c[0], lanes)
     for s in range(most):
         _matmul6_lanes(T, T, T2, lanes)
         for i in range(6):
