@@ -161,48 +161,49 @@ def _expm_scratch():
 
 
 @nb.njit(cache=True, inline="always")
-def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
-    """``out[:rows] = expm(M)[:rows]`` for one 6x6 ``M``: the algorithm of
-    :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, scaling to
-    a 1-norm <= 1/4, squaring), with two additions. ``M`` is first balanced by a diagonal
-    similarity ``D^-1 M D`` of powers of two (exact in floating point), which for the plant's
-    maps brings the 1-norm from ~4 (the elevator column) to ~0.2 and so saves about four
-    squarings; and a matrix with the augmented matrix's zero pattern is multiplied without its
-    structural zeros. Both depend on ``M`` alone. The other arguments are work arrays.
-    """
-    c = _TAYLOR
-    structured = _has_augmented_structure(M)
+def _balance_structured(M, d):
+    """``d``: powers of two balancing ``M`` of the augmented matrix's zero pattern. The held
+    input's column (its row is zero) shrunk alone; then q and theta together against the rest
+    (alpha' = q, q' = M_alpha alpha: the plant's scales differ there)."""
     for i in range(6):
         d[i] = 1.0
-    if structured:
-        # The held input's column (its row is zero) shrunk alone; then q and theta together
-        # against the rest (alpha' = q, q' = M_alpha alpha: the plant's scales differ there).
-        col = abs(M[0, 5]) + abs(M[1, 5]) + abs(M[2, 5])
-        if col > _LONE_NORM:
-            d[5] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
-        r = abs(M[1, 0]) + abs(M[1, 3]) + abs(M[1, 4]) + abs(M[1, 5]) * d[5]
-        col = abs(M[0, 1])
-        if r > 0.0 and col > 0.0:
-            d[1] = d[2] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
-    else:
-        # Two sweeps of the Parlett-Reinsch iteration in powers of two; a row or column whose
-        # partner is zero is shrunk alone.
-        for _sweep in range(2):
-            for i in range(6):
-                r = 0.0
-                col = 0.0
-                for j in range(6):
-                    if j != i:
-                        r += abs(M[i, j]) * d[j]
-                        col += abs(M[j, i]) / d[j]
-                r /= d[i]
-                col *= d[i]
-                if r > 0.0 and col > 0.0:
-                    d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
-                elif col > _LONE_NORM:
-                    d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
-                elif r > _LONE_NORM:
-                    d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
+    col = abs(M[0, 5]) + abs(M[1, 5]) + abs(M[2, 5])
+    if col > _LONE_NORM:
+        d[5] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
+    r = abs(M[1, 0]) + abs(M[1, 3]) + abs(M[1, 4]) + abs(M[1, 5]) * d[5]
+    col = abs(M[0, 1])
+    if r > 0.0 and col > 0.0:
+        d[1] = d[2] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
+
+
+@nb.njit(cache=True, inline="always")
+def _balance_general(M, d):
+    """``d``: two sweeps of the Parlett-Reinsch iteration in powers of two; a row or column
+    whose partner is zero is shrunk alone."""
+    for i in range(6):
+        d[i] = 1.0
+    for _sweep in range(2):
+        for i in range(6):
+            r = 0.0
+            col = 0.0
+            for j in range(6):
+                if j != i:
+                    r += abs(M[i, j]) * d[j]
+                    col += abs(M[j, i]) / d[j]
+            r /= d[i]
+            col *= d[i]
+            if r > 0.0 and col > 0.0:
+                d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
+            elif col > _LONE_NORM:
+                d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
+            elif r > _LONE_NORM:
+                d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
+
+
+@nb.njit(cache=True, inline="always")
+def _balanced_and_scaled(M, X, d, inv_d):
+    """``X = 2**-s D^-1 M D`` with ``D = diag(d)`` and the least ``s >= 0`` that brings its 1-norm
+    to <= 1/4; returns ``s`` (the squarings), leaves ``1 / d`` in ``inv_d``."""
     # d holds powers of two: d[j] / d[i] == d[j] * (1 / d[i]) exactly, without 72 divisions.
     for i in range(6):
         inv_d[i] = 1.0 / d[i]
@@ -219,6 +220,26 @@ def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
         for i in range(6):
             for j in range(6):
                 X[i, j] = math.ldexp(X[i, j], -squarings)
+    return squarings
+
+
+@nb.njit(cache=True, inline="always")
+def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
+    """``out[:rows] = expm(M)[:rows]`` for one 6x6 ``M``: the algorithm of
+    :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, scaling to
+    a 1-norm <= 1/4, squaring), with two additions. ``M`` is first balanced by a diagonal
+    similarity ``D^-1 M D`` of powers of two (exact in floating point), which for the plant's
+    maps brings the 1-norm from ~4 (the elevator column) to ~0.2 and so saves about four
+    squarings; and a matrix with the augmented matrix's zero pattern is multiplied without its
+    structural zeros. Both depend on ``M`` alone. The other arguments are work arrays.
+    """
+    c = _TAYLOR
+    structured = _has_augmented_structure(M)
+    if structured:
+        _balance_structured(M, d)
+    else:
+        _balance_general(M, d)
+    squarings = _balanced_and_scaled(M, X, d, inv_d)
     _matmul6(X, X, X2, structured)
     _matmul6(X2, X, X3, structured)
     _matmul6(X2, X2, X4, structured)
@@ -321,30 +342,8 @@ def _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squar
             M[i, 5, l] = B[b, i, 0] * dt
         M[3, 4, l] = omega[b] * dt
         M[4, 3, l] = -omega[b] * dt
-        for i in range(6):
-            d[i, l] = 1.0
-        col = abs(M[0, 5, l]) + abs(M[1, 5, l]) + abs(M[2, 5, l])
-        if col > _LONE_NORM:
-            d[5, l] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
-        r = abs(M[1, 0, l]) + abs(M[1, 3, l]) + abs(M[1, 4, l]) + abs(M[1, 5, l]) * d[5, l]
-        col = abs(M[0, 1, l])
-        if r > 0.0 and col > 0.0:
-            d[1, l] = d[2, l] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
-        for i in range(6):
-            inv_d[i, l] = 1.0 / d[i, l]
-        norm = 0.0
-        for j in range(6):
-            s = 0.0
-            for i in range(6):
-                X[i, j, l] = M[i, j, l] * (d[j, l] * inv_d[i, l])
-                s += abs(X[i, j, l])
-            norm = max(norm, s)
-        k = 0
-        if norm > 0.25:
-            k = _pow2_exponent(norm / 0.25)
-            for i in range(6):
-                for j in range(6):
-                    X[i, j, l] = math.ldexp(X[i, j, l], -k)
+        _balance_structured(M[:, :, l], d[:, l])
+        k = _balanced_and_scaled(M[:, :, l], X[:, :, l], d[:, l], inv_d[:, l])
         squarings[l] = k
         most = max(most, k)
     # Degree-12 Taylor by Paterson-Stockmeyer, as in _expm6, every lane at once.
