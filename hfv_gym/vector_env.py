@@ -276,8 +276,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
         ``options={"draws": [EpisodeDraw, ...]}`` (or a ``DrawBatch``) forces the episodes' draws.
         """
+        forced = self._forced_draws(options)  # validated before any state changes
         reseeded = self._apply_seeds(seed)
-        forced = self._forced_draws(options)
         if self._kernels is not None:
             return self._reset_compiled(reseeded, forced)
         N = self.num_envs
@@ -301,7 +301,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         elif isinstance(seed, (int, np.integer)):
             seeds = [int(seed) + i for i in range(N)]
         else:
-            seeds = list(seed)
+            seeds = [None if s is None else int(s) for s in seed]  # raises before any change
             if len(seeds) != N:
                 raise ValueError(f"seed list must have num_envs = {N} entries, got {len(seeds)}")
         reseeded = np.zeros(N, dtype=bool)
@@ -640,7 +640,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         if forced is not None:
             kc.store_columns(self._table.build(self.config, forced, self._threads),
                              self._pool_records, running, everyone, self._threads)  # fmt: skip
-            np.maximum(K[kc.K_BUILT], K[kc.K_EPISODE], out=K[kc.K_BUILT])
             self._refill(1, self._Q - 1)
         else:
             self._refill(0, self._Q - 1)

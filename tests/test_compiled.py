@@ -141,25 +141,75 @@ def test_numba_and_numpy_backends_agree(scenario, mode):
     assert envs[1]._episodes.min() >= 2  # every sub-environment went through autoresets
 
 
-def test_random_actions_crash_and_refill_the_episode_pool():
+def _same_draws(a, b) -> bool:
+    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in a.__dataclass_fields__)
+
+
+def _assert_steps_agree(ref, env, rng, steps):
+    """Step both environments with the same random actions: the compiled one to the numpy
+    one's round-off, its commands and hidden truth included (they come from the pool)."""
+    n = env.num_envs
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
+        _, r0, t0, _, i0 = ref.step(a)
+        _, r1, t1, _, i1 = env.step(a)
+        assert np.array_equal(t0, t1)
+        np.testing.assert_allclose(r1, r0, rtol=0, atol=1e-12)
+        for key in ("reference", "inertia", "d_mu", "state"):
+            np.testing.assert_allclose(i1[key], i0[key], rtol=0, atol=1e-12, err_msg=key)
+    assert _same_draws(ref.draws, env.draws)
+
+
+@pytest.mark.parametrize("scenario", ["paper-hybrid", "train"])
+def test_random_actions_crash_and_refill_the_episode_pool(scenario):
     """Random actions crash episodes every few dozen steps: the pool, full from the reset on
     (the running episode and PREFETCH_DEPTH after it), is refilled in batches and every episode
-    still comes from its own (seed, episode) stream."""
+    still comes from its own (seed, episode) stream: its commands (read from the pool's record
+    of the running episode) as well as its map (the step's hot rows)."""
     n = 16
-    env = HFVVectorEnv(num_envs=n, scenario="paper-hybrid", backend="numba")
-    ref = HFVVectorEnv(num_envs=n, scenario="paper-hybrid", backend="numpy")
+    env = HFVVectorEnv(num_envs=n, scenario=scenario, backend="numba")
+    ref = HFVVectorEnv(num_envs=n, scenario=scenario, backend="numpy")
     rng = np.random.default_rng(1)
     env.reset(seed=3), ref.reset(seed=3)
     built = env._K[compiled.K_BUILT]
     assert np.array_equal(built, env._episodes + env.PREFETCH_DEPTH)
-    assert env.draws.inertia.tolist() == ref.draws.inertia.tolist()
-    for _ in range(600):
-        a = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
-        _, r1, t1, _, i1 = env.step(a)
-        _, r0, t0, _, i0 = ref.step(a)
-        assert np.array_equal(t0, t1)
-        np.testing.assert_allclose(i1["inertia"], i0["inertia"], rtol=0, atol=0)
+    assert _same_draws(ref.draws, env.draws)
+    _assert_steps_agree(ref, env, rng, 600)
     assert env._episodes.min() >= env.PREFETCH_DEPTH + 1  # the pool ran dry and was refilled
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_every_kind_of_reset_agrees_with_the_numpy_backend(mode):
+    """Full seeds, no seed, a partial seed list, forced draws (with a partial seed list), and
+    resets that fail on bad input, which change nothing: the compiled pool keeps each running
+    episode's record where the step reads its commands."""
+    n, scenario = 5, "train"
+    envs = [HFVVectorEnv(num_envs=n, scenario=scenario, backend=b, max_episode_steps=60,
+                         autoreset_mode=mode) for b in ("numpy", "numba")]  # fmt: skip
+    donor = HFVVectorEnv(num_envs=n, scenario=scenario, backend="numpy")
+    donor.reset(seed=99)
+    rng = np.random.default_rng(2)
+    resets = [
+        {"seed": 2},
+        {},
+        {"seed": [None, 7, None, 8, None]},
+        {"seed": [None, None, 3, None, None], "options": {"draws": donor.draws}},
+        {"options": {"draws": donor.draws}},
+    ]
+    for kwargs in resets:
+        for e in envs:
+            e.reset(**kwargs)
+        assert _same_draws(envs[0].draws, envs[1].draws)
+        _assert_steps_agree(*envs, rng, 150)
+        for e in envs:
+            before = (e.draws, e._episodes.copy(), e._keys.copy())
+            with pytest.raises(ValueError, match="draws"):
+                e.reset(options={"draws": []})
+            with pytest.raises(ValueError, match="'x'"):
+                e.reset(seed=[1, 2, "x", 4, 5])
+            assert _same_draws(before[0], e.draws)
+            assert np.array_equal(before[1], e._episodes) and np.array_equal(before[2], e._keys)
+        _assert_steps_agree(*envs, rng, 30)
 
 
 def test_compiled_bad_actions_raise_and_leave_the_state_alone():
