@@ -29,7 +29,6 @@ from benchmarks import report
 from benchmarks.policies import check_names, make_policy, valid_names
 from benchmarks.runner import ResultStore, atomic_write_bytes, make_executor, make_units, run_units
 from benchmarks.suite import SWEEPS, get_suite
-from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.core import design_model, make_config
 
 DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
@@ -53,7 +52,7 @@ commit = provenance.commit  # one definition: agents.provenance
 
 
 def versions() -> dict[str, str]:
-    out = {"python": platform.python_version(), "hfv_gym backend": resolve_backend()}
+    out = {"python": platform.python_version()}
     for name in VERSIONED:
         try:
             out[name] = importlib.metadata.version(name)

@@ -4,10 +4,9 @@ Two protocols for the vector environment: random actions (the usual throughput m
 environments crash and autoreset every few dozen steps, so the cost of starting an episode, an
 exact matrix exponential per episode here, weighs heavily) and a stabilising feedback that keeps
 episodes long (the policy is not timed), which measures the stepping itself. With random
-actions the vector environment is timed in three configurations: the default (numba's compiled
-step when installed, on numba's threads from ``HFVVectorEnv.THREADS_FROM_NUM_ENVS``
-sub-environments on) is judged against the goal; the compiled step on one core, the like-for-like
-match for CartPole's single-threaded numpy step, and the numpy backend are reported beside it.
+actions the vector environment is timed in two configurations: the default (on numba's threads
+from ``HFVVectorEnv.THREADS_FROM_NUM_ENVS`` sub-environments on) is judged against the goal; one
+thread, the like-for-like match for CartPole's single-threaded numpy step, is reported beside it.
 
 Every figure is a record ``{"figure", "unit", "ours", "anchor_name", "anchor", "ratio", "goal"}``
 with ``ratio = ours / anchor``. Our environment and its anchor are timed alternately in the same
@@ -26,7 +25,6 @@ import gymnasium as gym
 import numpy as np
 
 import hfv_gym
-from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.perf_record import perf_record
 from hfv_gym.vector_env import HFVVectorEnv, default_threads
 
@@ -109,7 +107,6 @@ def _best_pair(
     repeats: int,
     quick: bool,
     measure,
-    backend: str = "auto",
     num_threads: int | None = None,
 ) -> tuple[float, float]:
     """Best of ``repeats`` alternating rounds for our vector env and CartPole's, ``N = n``."""
@@ -119,7 +116,7 @@ def _best_pair(
     anchor_args = (_cartpole_balance,) if flying else ()
 
     def make_ours():
-        return gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=scenario, backend=backend,
+        return gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=scenario,
                             num_threads=num_threads,
                             vectorization_mode="vector_entry_point")  # fmt: skip
 
@@ -150,23 +147,19 @@ def env_figures(
         record(f"env.step via gymnasium.make ({scenario})", "us/step", ours_single,
                "Pendulum-v1 via gymnasium.make", anchor_single, "<= 1.0"),
     ]  # fmt: skip
-    compiled = resolve_backend() == "numba"
-    # The goal is judged on the default configuration: the numba step when numba is installed,
-    # on numba's threads from HFVVectorEnv.THREADS_FROM_NUM_ENVS sub-environments on (CartPole's
-    # numpy step uses one core); one thread and the numpy step are reported beside it.
-    setups = [("numba", None), ("numba", 1), ("numpy", 1)] if compiled else [("numpy", 1)]
-    for backend, threads in setups:
-        default = threads is None or not compiled
+    # The goal is judged on the default configuration: on numba's threads from
+    # HFVVectorEnv.THREADS_FROM_NUM_ENVS sub-environments on (CartPole's numpy step uses one
+    # core); one thread is reported beside it.
+    for threads in (None, 1):
+        default = threads is None
         for n in (1, 64, 1024, 8192):
             if not default and n < HFVVectorEnv.THREADS_FROM_NUM_ENVS:
                 continue  # the same configuration as the default's below its thread threshold
             ours, anchor = _best_pair(
-                n, scenario, repeats, quick, _vector_steps_per_second, backend, threads
+                n, scenario, repeats, quick, _vector_steps_per_second, threads
             )
-            used = default_threads(n, backend) if threads is None else threads
-            setup = f"{backend}, {used} thread{'s' if used > 1 else ''}" + (
-                ", default" if default else ""
-            )
+            used = default_threads(n) if threads is None else threads
+            setup = f"{used} thread{'s' if used > 1 else ''}" + (", default" if default else "")
             records.append(
                 record(f"vector env [{setup}], random actions, N = {n} ({scenario})", "steps/s",
                        ours, f"CartPole-v1 native vector env, random actions, N = {n}", anchor,

@@ -39,7 +39,6 @@ from benchmarks.metrics import trajectory_rows
 from benchmarks.policies import make_policy
 from benchmarks.rollout import rollout_batch
 from benchmarks.suite import Suite
-from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.core import design_model, make_config
 from hfv_gym.scenarios import Scenario
 
@@ -99,11 +98,9 @@ def source_fingerprint() -> str:
     """sha256 over the Python sources of the four packages and the shipped agents' files.
 
     It is part of every unit's definition, so a results folder never mixes units computed by
-    different code: after an edit, a rerun recomputes instead of resuming. The environment's
-    backend (:mod:`hfv_gym.backend`) counts as code: numba and numpy agree to round-off, which a
-    chattering policy can amplify in its metrics.
+    different code: after an edit, a rerun recomputes instead of resuming.
     """
-    h = hashlib.sha256(resolve_backend().encode())
+    h = hashlib.sha256()
     root = Path(__file__).resolve().parent.parent
     for package in PACKAGES:
         folder = root / package

@@ -22,14 +22,15 @@ from hfv_gym.plant import (
 from hfv_gym.scenarios import SCENARIOS, EpisodeDraw, Range, Scenario, get_scenario
 
 ENV_ID = "hfv_gym/HFV-v0"
-#: The paper's 20 s at the default dt = 0.01 s.
+#: The paper's 20 s at the default dt = 0.01 s: the steps of an episode of every built-in
+#: scenario. The environment truncates at its scenario's duration itself, so the registration
+#: sets no time limit of its own (a custom scenario's duration is honoured by gymnasium.make).
 MAX_EPISODE_STEPS = 2000
 
 register(
     id=ENV_ID,
     entry_point="hfv_gym.env:HFVEnv",
     vector_entry_point="hfv_gym.vector_env:HFVVectorEnv",
-    max_episode_steps=MAX_EPISODE_STEPS,
 )
 
 __all__ = [

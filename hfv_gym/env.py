@@ -2,43 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from hfv_gym.core import (
-    DesignModel,
-    EnvConfig,
-    design_model,
-    episode_map,
-    initial_plant_states,
-    make_config,
-    validate_draws,
-)
-from hfv_gym.integration import MORPH_SETTLED, advance_one, morph_step
-from hfv_gym.observation import N_OBS, OBS_BOUND, RAD_TO_DEG
-from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
-from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
-from hfv_gym.streams import noise_keys, normals, uniforms
-
-
-def validate_action(action: Any, n: int | None = None) -> np.ndarray:
-    """The action as float64 of shape ``(1,)`` (or ``(n, 1)``); ValueError naming a bad one."""
-    try:
-        a = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"action must be numeric, got {action!r}") from err
-    expected = (1,) if n is None else (n, 1)
-    if a.shape != expected:
-        if n is not None and a.shape == (n,):
-            a = a[:, None]
-        else:
-            raise ValueError(f"action must have shape {expected}, got shape {a.shape}: {action!r}")
-    if not np.isfinite(a).all():
-        raise ValueError(f"action must be finite, got {action!r}")
-    return a
+from hfv_gym.core import DesignModel, EnvConfig, validate_seed
+from hfv_gym.scenarios import EpisodeDraw, Scenario
+from hfv_gym.vector_env import INFO_ROWS, HFVVectorEnv
 
 
 class HFVEnv(gym.Env):
@@ -76,6 +47,12 @@ class HFVEnv(gym.Env):
     Bounded tracking terms minus control penalties, ``r in [-0.21, 1]``; the formula is in
     :mod:`hfv_gym.reward`.
 
+    ## Implementation
+
+    A thin shell over :class:`hfv_gym.vector_env.HFVVectorEnv` at ``num_envs = 1``: the same
+    compiled step (:mod:`hfv_gym.step`), so a single environment and sub-environment ``i`` of a
+    vector environment seeded alike give the same bits.
+
     ## Starting State
 
     ``x0`` of the episode draw (zero in the paper scenarios), ``dS = 0``, elevator at trim.
@@ -83,15 +60,18 @@ class HFVEnv(gym.Env):
     ## Episode End
 
     Terminated (loss of control) when ``|alpha| > alpha_limit_deg`` or ``|theta| >
-    theta_limit_deg`` (both 30 deg by default) on the true state. Truncated by the registration's
-    time limit: 2000 steps, the paper's 20 s at the default ``dt = 0.01``; pass
-    ``max_episode_steps`` to ``gymnasium.make`` when you change ``dt``.
+    theta_limit_deg`` (both 30 deg by default) on the true state, or when the state is no longer
+    finite (with a ``RuntimeWarning``). Truncated at the scenario's duration: 2000 steps, the
+    paper's 20 s, at the default ``dt = 0.01`` (``gymnasium.make``'s ``max_episode_steps``
+    truncates earlier). Stepping an episode that has ended, or before the first ``reset``,
+    raises ``RuntimeError``: call ``reset``.
 
     ## Information
 
     ``info`` carries the hidden truth for logging and evaluation only, never seen by a policy:
     ``t`` (s), ``state`` (true x), ``elevator`` (rad), ``dS`` (m^2), ``disturbance`` (d(t)),
-    ``reference``, ``inertia`` (kg m^2), ``d_mu`` (rad).
+    ``reference``, ``inertia`` (kg m^2), ``d_mu`` (rad): the fields of
+    :data:`hfv_gym.layouts.INFO`.
 
     ## Arguments
 
@@ -104,7 +84,7 @@ class HFVEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: the 17-entry observation of :mod:`hfv_gym.observation`.
     """
 
     metadata = {"render_modes": [], "render_fps": 100}
@@ -123,180 +103,78 @@ class HFVEnv(gym.Env):
         morph_rate: float = 1000.0,
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r} is not supported; use hfv-view (rerun)")
-        self.config: EnvConfig = make_config(
-            scenario,
-            dt=dt,
-            preset=preset,
-            params=params,
-            elevator_limit_deg=elevator_limit_deg,
-            elevator_rate_limit_deg=elevator_rate_limit_deg,
-            sensor_noise=sensor_noise,
-            alpha_limit_deg=alpha_limit_deg,
-            theta_limit_deg=theta_limit_deg,
-            morph_rate=morph_rate,
-        )
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (N_OBS,), np.float32)
-        self._tracked = tuple(float(m) for m in self.config.scenario.tracked)
-        self._tracked_indices = tuple(i for i in (0, 1, 2) if self._tracked[i])
-        self.draw: EpisodeDraw | None = None
+        self._batch = HFVVectorEnv(
+            num_envs=1, scenario=scenario, dt=dt, preset=preset, params=params,
+            elevator_limit_deg=elevator_limit_deg, elevator_rate_limit_deg=elevator_rate_limit_deg,
+            sensor_noise=sensor_noise, alpha_limit_deg=alpha_limit_deg,
+            theta_limit_deg=theta_limit_deg, morph_rate=morph_rate, render_mode=render_mode,
+            num_threads=1,
+        )  # fmt: skip
+        self.config: EnvConfig = self._batch.config
+        self.action_space = self._batch.single_action_space
+        self.observation_space = self._batch.single_observation_space
+        self._ended = True  # no episode running yet
+        self._key: int | None = None
 
     def design_model(self) -> DesignModel:
         """The nominal design model for classical controllers (no hidden draw)."""
-        return design_model(self.config)
+        return self._batch.design_model()
 
-    # -- episode -----------------------------------------------------------------------------
+    @property
+    def draw(self) -> EpisodeDraw:
+        """The running episode's draw (hidden truth: for evaluation and logging only)."""
+        return self._batch.draws.draw(0)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode. Episode ``k`` after ``reset(seed=s)`` draws from the counter stream
+        ``(s, k)`` (:mod:`hfv_gym.streams`): nothing that happened in earlier episodes changes it.
+        ``options={"draw": EpisodeDraw(...)}`` forces the draw."""
+        seed = validate_seed(seed)
+        if options is not None:
+            if not isinstance(options, dict) or sorted(options) not in ([], ["draw"]):
+                raise ValueError(
+                    f"options must be None or {{'draw': EpisodeDraw}}, got {options!r}"
+                )
+            draw = options.get("draw")
+            if draw is not None and not isinstance(draw, EpisodeDraw):
+                raise ValueError(f"options['draw'] must be an EpisodeDraw, got {draw!r}")
+            options = None if draw is None else {"draws": [draw]}
         super().reset(seed=seed)
-        # Episode k after reset(seed=s) draws from the counter stream (s, k): nothing that happened
-        # in earlier episodes changes it (hfv_gym.streams).
-        if seed is not None or not hasattr(self, "_key"):
-            self._key = int(seed) if seed is not None else int(self.np_random.integers(2**62))
-            self._episode = 0
-        else:
-            self._episode += 1
-        forced = (options or {}).get("draw")
-        scenario = self.config.scenario
-        if forced is not None:
-            draws = DrawBatch.from_draws([forced], scenario.max_commands)
-        else:
-            draws = scenario.sample_batch(
-                uniforms([self._key], [self._episode], scenario.n_uniforms)
-            )
-        self._begin(draws)
-        return self._observe()[0], self._info()
-
-    def _begin(self, draws: DrawBatch) -> None:
-        cfg = self.config
-        validate_draws(cfg, draws)
-        self._draws = draws
-        self.draw = draws.draw(0)
-        self._set_map(episode_map(cfg, draws, 0.0)[0])
-        self._morph_start = float(draws.morph_time[0])
-        self._morph_end = self._morph_start + MORPH_SETTLED / cfg.morph_rate
-        self._morph_pending = math.isfinite(self._morph_start)
-        self._z = initial_plant_states(draws)[0].tolist()
-        self._k = 0
-        self._u = 0.0
-        self._a_prev = 0.0
-        self._amplitude = draws.disturbance_amplitude[0]
-        self._cmd_index = -1
-        self._x_c = (0.0, 0.0, 0.0)
-        self._x_meas_prev = None
-        self._noise_std = draws.sensor_noise[0]
-        self._noise_key = (
-            noise_keys([self._key], [self._episode]) if self._noise_std.any() else None
-        )
+        if seed is None and self._key is None:
+            seed = int(self.np_random.integers(2**62))  # the key from the env's own generator
+        if seed is not None:
+            self._key = seed
+        obs, info = self._batch._reset_arrays(seed, options)
+        self._ended = False
+        return obs[0], _single(info[0])
 
     def step(self, action):
-        if type(action) is np.ndarray and action.shape == (1,):
-            a = float(action[0])  # fast path for the common case
-        else:
-            a = float(validate_action(action)[0])
-        if not math.isfinite(a):
-            raise ValueError(f"action must be finite, got {action!r}")
-        cfg = self.config
-        u = a * cfg.elevator_limit
-        if cfg.elevator_rate_limit is not None:
-            du = cfg.elevator_rate_limit * cfg.dt
-            u = min(max(u, self._u - du), self._u + du)
-        u = min(max(u, -cfg.elevator_limit), cfg.elevator_limit)
-        t0 = self._k * cfg.dt
-        if self._morph_pending and t0 + cfg.dt > self._morph_start and t0 < self._morph_end:
-            draws = self._draws
-            z = np.array(self._z)[None]
-            self._z = morph_step(cfg.params, draws, cfg.morph_rate, t0, cfg.dt, z, [u])[0].tolist()
-            if t0 + cfg.dt >= self._morph_end:
-                self._set_map(episode_map(cfg, draws, draws.morph_amplitude)[0])
-                self._morph_pending = False
-        else:
-            self._z = advance_one(self._Phi_rows, self._z, u)
-        self._k += 1
-        self._u = u
-        obs, abs_error = self._observe()
-        a_applied = u / cfg.elevator_limit
-        tracking = 0.0
-        for i in self._tracked_indices:
-            err = abs_error[i]
-            tracking += 0.5 * math.exp(-err / E_SHARP) + 0.5 * max(0.0, 1.0 - err / E_WIDE)
-        reward = (
-            tracking / len(self._tracked_indices)
-            - W_ACTION * a_applied**2
-            - W_SLEW * (a_applied - self._a_prev) ** 2
-        )  # hfv_gym.reward.step_reward, unrolled on floats for speed
-        self._a_prev = a_applied
-        alpha, _, theta = self._x_true
-        terminated = abs(alpha) > cfg.alpha_limit or abs(theta) > cfg.theta_limit
-        return obs, reward, terminated, False, self._info()
+        if self._ended:
+            raise RuntimeError(
+                "step() on an episode that has ended (or before reset()): call reset() first"
+            )
+        if not (type(action) is np.ndarray and action.shape == (1,)):
+            action = validate_action(action)
+        obs, reward, terminated, truncated, info = self._batch._step_arrays(action)[:5]
+        terminated, truncated = bool(terminated[0]), bool(truncated[0])
+        self._ended = terminated or truncated
+        return obs[0], float(reward[0]), terminated, truncated, _single(info[0])
 
-    # -- pieces ------------------------------------------------------------------------------
 
-    def _set_map(self, Phi: np.ndarray) -> None:
-        """Hold the one-step map as rows of floats for :func:`~hfv_gym.integration.advance_one`."""
-        self._Phi_rows = Phi.tolist()
+def validate_action(action: Any) -> np.ndarray:
+    """The action as float64 of shape ``(1,)``; ValueError naming a bad one."""
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"action must be numeric, got {action!r}") from err
+    if a.shape != (1,):
+        raise ValueError(f"action must have shape (1,), got shape {a.shape}: {action!r}")
+    if not np.isfinite(a).all():
+        raise ValueError(f"action must be finite, got {action!r}")
+    return a
 
-    def _update_command(self, t: float) -> None:
-        times = self.draw.command_times
-        j = self._cmd_index
-        while j + 1 < len(times) and t >= times[j + 1] - 1e-9:
-            j += 1
-        if j != self._cmd_index:
-            self._cmd_index = j
-            self._x_c = tuple(self.draw.command_values[j])
 
-    def _measure(self) -> list[float]:
-        x = self._z[:3]
-        self._x_true = x
-        if self._noise_key is None:
-            return x
-        n = (normals(self._noise_key, [self._k])[0] * self._noise_std).tolist()
-        return [x[0] + n[0], x[1] + n[1], x[2] + n[2]]
-
-    def _dS(self, t: float) -> float:
-        if t < self._morph_start:
-            return 0.0
-        amplitude = self.draw.morph_amplitude
-        return amplitude * math.tanh(self.config.morph_rate * (t - self._morph_start))
-
-    def _observe(self) -> tuple[np.ndarray, list[float]]:
-        """The observation of :mod:`hfv_gym.observation` (on floats: the step's hot path)."""
-        cfg = self.config
-        t = self._k * cfg.dt
-        self._update_command(t)
-        x = self._measure()
-        prev, self._x_meas_prev = self._x_meas_prev, x
-        x_c, m = self._x_c, self._tracked
-        e = [(x[i] - x_c[i]) * m[i] for i in (0, 1, 2)]
-        if self._k > 0:
-            rate = [(x[i] - prev[i]) / cfg.dt for i in (0, 1, 2)]
-        else:
-            rate = [0.0, 0.0, 0.0]
-        self._dS_now = self._dS(t)
-        c = RAD_TO_DEG
-        obs = np.array(
-            [
-                x[0] * c, x[1] * c, x[2] * c,
-                x_c[0] * c, x_c[1] * c, x_c[2] * c,
-                e[0] * c, e[1] * c, e[2] * c,
-                rate[0] * c, rate[1] * c, rate[2] * c,
-                self._dS_now / cfg.params.dS_max, self._u / cfg.elevator_limit, *m,
-            ],
-            dtype=np.float32,
-        )  # fmt: skip
-        return obs, [abs(v) for v in e]
-
-    def _info(self) -> dict:
-        t = self._k * self.config.dt
-        return {
-            "t": t,
-            "state": np.array(self._x_true),
-            "elevator": self._u,
-            "dS": self._dS_now,
-            "disturbance": self._amplitude * self._z[3],  # d(t) = a sin(omega t + phase)
-            "reference": np.array(self._x_c),
-            "inertia": self.draw.inertia,
-            "d_mu": self.draw.d_mu,
-        }
+def _single(row: np.ndarray) -> dict:
+    """``info`` of one environment from its info row: floats and ``(3,)`` arrays."""
+    values = row.tolist()
+    return {name: values[rows] if type(rows) is int else row[rows] for name, rows in INFO_ROWS}

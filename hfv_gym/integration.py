@@ -24,7 +24,6 @@ import math
 
 import numpy as np
 
-from hfv_gym import backend
 from hfv_gym.params import VehicleParams
 from hfv_gym.plant import linear_model
 from hfv_gym.scenarios import morph_area
@@ -49,98 +48,50 @@ def augmented_matrix(A, B, amplitude, omega) -> np.ndarray:
 
 
 def expm_batched(M: np.ndarray) -> np.ndarray:
-    """Matrix exponential of a stack ``(..., n, n)``: degree-12 Taylor with scaling and squaring.
+    """Matrix exponential of a stack of 6x6 matrices ``(..., 6, 6)``, each on its own.
 
-    ``scipy.linalg.expm`` costs about 10 us per small matrix even on a stack; resetting thousands of
-    environments needs thousands of 6x6 exponentials at once. Each matrix is scaled to a 1-norm of
-    at most 1/4, where the truncation error is below ``0.25**13 / 13! ~ 2e-18`` (relative), and the
-    polynomial is evaluated by Paterson-Stockmeyer in powers of ``X**4`` (six batched products).
-    The scaling is chosen per matrix, so a matrix's exponential does not depend on the rest of the
-    stack (the single and the vector environment agree to the last bit). Tested against
-    ``scipy.linalg.expm`` in ``tests/test_integration.py``.
+    ``scipy.linalg.expm`` costs about 10 us per small matrix even on a stack; resetting thousands
+    of environments needs thousands of 6x6 exponentials at once. The compiled algorithm
+    (:func:`hfv_gym.expm.expm6_stack`: degree-12 Taylor by Paterson-Stockmeyer after balancing
+    and scaling to a 1-norm <= 1/4, then squaring) treats every matrix alone, so a matrix's
+    exponential does not depend on the rest of the stack. Tested against ``scipy.linalg.expm``.
     """
+    from hfv_gym.expm import expm6_stack
+
     M = np.asarray(M, dtype=float)
-    shape = M.shape
-    M = M.reshape((-1,) + shape[-2:])
-    compiled = backend.kernels() if shape[-1] == 6 else None
-    if compiled is not None:  # the same algorithm compiled, with balancing (hfv_gym.compiled)
-        E = np.empty_like(M)
-        compiled.expm6_stack(np.ascontiguousarray(M), E)
-        return E.reshape(shape)
-    norm = np.abs(M).sum(axis=-2).max(axis=-1)
-    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.25))).astype(int)
-    E = _taylor12(M / np.ldexp(1.0, s)[:, None, None])
-    for k in range(1, int(s.max(initial=0)) + 1):
-        more = s >= k
-        E[more] = E[more] @ E[more]
-    return E.reshape(shape)
-
-
-_TAYLOR = [1.0 / math.factorial(k) for k in range(13)]
-
-
-def _taylor12(X: np.ndarray) -> np.ndarray:
-    c, eye = _TAYLOR, np.eye(X.shape[-1])
-    X2 = X @ X
-    X3 = X2 @ X
-    X4 = X2 @ X2
-
-    def block(j):  # sum_{i<4} c[4j+i] X^i
-        return c[4 * j] * eye + c[4 * j + 1] * X + c[4 * j + 2] * X2 + c[4 * j + 3] * X3
-
-    return block(0) + X4 @ (block(1) + X4 @ (block(2) + c[12] * X4))
-
-
-def advance(Phi: np.ndarray, zu: np.ndarray) -> np.ndarray:
-    """One exact step of many plants: ``z_next[:, n] = Phi[:, :, n] @ zu[:, n]``.
-
-    ``Phi`` is ``(5, 6, n)`` and ``zu = [z; u]`` is ``(6, n)`` (feature-major). The sum runs over
-    the six columns in order for every ``n``; numpy's einsum does so for ``n >= 2`` but takes a
-    BLAS path at ``n = 1``, so one plant is padded to two and every batch size gives the same bits.
-    """
-    if zu.shape[-1] == 1:
-        return advance(np.concatenate([Phi, Phi], axis=-1), np.concatenate([zu, zu], axis=-1))[
-            :, :1
-        ]
-    return np.einsum("ijn,jn->in", Phi, zu)
-
-
-def advance_one(rows: list[list[float]], z: list[float], u: float) -> list[float]:
-    """:func:`advance` for one plant on Python floats (the single environment's hot path).
-
-    Same products, summed in the same order, in the same IEEE double arithmetic: bit-identical
-    to ``advance`` (``tests/test_integration.py``), at a third of its cost for one plant.
-    """
-    z0, z1, z2, z3, z4 = z
-    return [r[0] * z0 + r[1] * z1 + r[2] * z2 + r[3] * z3 + r[4] * z4 + r[5] * u for r in rows]
+    if M.shape[-2:] != (6, 6):
+        raise ValueError(f"expm_batched takes 6x6 matrices, got shape {M.shape}")
+    flat = np.ascontiguousarray(M.reshape((-1, 6, 6)))
+    E = np.empty_like(flat)
+    expm6_stack(flat, E)
+    return E.reshape(M.shape)
 
 
 def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1) -> np.ndarray:
-    """Exact one-step map ``Phi`` (``(..., 5, 6)``) for constant ``A``, ``B`` over ``dt`` s.
+    """Exact one-step maps ``Phi`` (``(n, 5, 6)``, or ``(5, 6)`` for one plant) for constant
+    ``A`` ``(n, 3, 3)``, ``B`` ``(n, 3, 1)``, disturbance ``amplitude`` ``(n, 3)`` and frequency
+    ``omega`` ``(n,)`` over ``dt`` s: the top rows of ``expm(M dt)`` of the module docstring.
 
     ``out``: an ``(n, 5, 6)`` float64 array (or view, such as rows of a table) to write the maps
-    into. With numba, a batch ``(n, 3, 3)`` goes through :func:`hfv_gym.compiled.zoh_maps` on
-    ``threads`` threads: the same augmented matrix and exponential as below, without the
-    intermediate arrays.
+    into. The batch goes through :func:`hfv_gym.expm.zoh_maps` on ``threads`` threads.
     """
-    n = len(A) if np.ndim(A) == 3 else None
-    if n is not None and out is not None and (out.shape != (n, N_Z, 6) or out.dtype != np.float64):
+    from hfv_gym.expm import zoh_maps
+
+    if np.ndim(A) == 2:
+        return zoh_transition(np.asarray(A)[None], np.asarray(B)[None],
+                              np.asarray(amplitude, dtype=float).reshape(1, -1),
+                              np.atleast_1d(omega), dt)[0]  # fmt: skip
+    n = len(A)
+    if out is not None and (out.shape != (n, N_Z, 6) or out.dtype != np.float64):
         raise ValueError(f"out must be float64 of shape {(n, N_Z, 6)}, got {out.dtype} {out.shape}")
-    compiled = backend.kernels()
-    if compiled is None or n is None:
-        Phi = expm_batched(augmented_matrix(A, B, amplitude, omega) * dt)[..., :N_Z, :]
-        if out is None:
-            return Phi
-        out[...] = Phi
-        return out
     if out is None:
         out = np.empty((n, N_Z, 6))
 
     def batch(x, shape):  # float64, C-ordered, writable (one compiled signature); copied if not
         return np.require(np.broadcast_to(x, shape), np.float64, ["C", "W"])
 
-    compiled.zoh_maps(batch(A, (n, 3, 3)), batch(B, (n, 3, 1)), batch(amplitude, (n, 3)),
-                      batch(omega, (n,)), float(dt), out, threads)  # fmt: skip
+    zoh_maps(batch(A, (n, 3, 3)), batch(B, (n, 3, 1)), batch(amplitude, (n, 3)),
+             batch(omega, (n,)), float(dt), out, threads)  # fmt: skip
     return out
 
 

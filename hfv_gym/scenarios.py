@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hfv_gym.params import PRESETS
+from hfv_gym.params import PRESETS, VehicleParams
 
 DEG = math.pi / 180.0
 
@@ -135,21 +135,23 @@ class Scenario:
         """Uniform variates one episode consumes: always the same, whatever is drawn."""
         return N_FIXED_UNIFORMS + 2 + 4 * self.max_commands
 
-    def sample(self, rng: np.random.Generator) -> EpisodeDraw:
+    def sample(self, rng: np.random.Generator, params: VehicleParams | None = None) -> EpisodeDraw:
         """Draw one episode's conditions from ``rng`` (one call, ``n_uniforms`` variates)."""
-        return self.sample_batch(rng.random((1, self.n_uniforms))).draw(0)
+        return self.sample_batch(rng.random((1, self.n_uniforms)), params).draw(0)
 
-    def sample_batch(self, U: np.ndarray) -> DrawBatch:
+    def sample_batch(self, U: np.ndarray, params: VehicleParams | None = None) -> DrawBatch:
         """Map uniforms ``U`` of shape ``(n, n_uniforms)`` to ``n`` episode draws, vectorised.
 
         Row ``i`` of ``U`` is the ``i``-th episode's own stream, so a batch of environments and a
-        single environment seeded alike draw identical episodes.
+        single environment seeded alike draw identical episodes. The inertia is drawn around
+        ``params.Iy0`` (eq 81) and the morph amplitude is a fraction of ``params.dS_max``;
+        ``params`` defaults to the scenario's preset.
         """
         U = np.asarray(U, dtype=float)
         if U.ndim != 2 or U.shape[1] != self.n_uniforms:
             raise ValueError(f"U must have shape (n, {self.n_uniforms}), got {U.shape}")
         n = U.shape[0]
-        preset = PRESETS[self.preset]
+        preset = PRESETS[self.preset] if params is None else params
         spread = self.inertia_spread * (2.0 * U[:, 0] - 1.0)
         inertia = preset.Iy0 * (1.0 + self.inertia_offset + spread)  # eq 81, multiplicative
         d_mu = self.d_mu_deg.at(U[:, 1]) * DEG

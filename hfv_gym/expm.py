@@ -1,0 +1,314 @@
+"""The compiled matrix exponential of the one-step maps (numba).
+
+:func:`zoh_maps` computes the exact zero-order-hold maps of :mod:`hfv_gym.integration` for a
+batch of episodes, ``ZOH_LANES`` at a time; :func:`expm6_stack` is the same algorithm for any
+stack of 6x6 matrices (the morph's Magnus substeps). Both are bit-identical to each other
+(``tests/test_expm.py``) and agree with ``scipy.linalg.expm`` to round-off. This module is
+self-contained on purpose: numba's on-disk cache tracks the file a function is defined in, not
+the files of the functions it inlines.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from hfv_gym.numba_tools import Batched
+
+_LONE_NORM = 1.0 / 16.0  # target norm of a row or column whose partner is zero
+_TAYLOR = np.array([1.0 / math.factorial(k) for k in range(13)])
+
+
+# -- matrix exponential ------------------------------------------------------------------------
+
+
+@nb.njit(cache=True, inline="always")
+def _matmul6(X, Y, out, structured):
+    """``out = X @ Y`` for 6x6 ``X``, ``Y``. ``structured``: both have the zero pattern of the
+    augmented matrix of :mod:`hfv_gym.integration` (rows 3-4 nonzero only in columns 3-4, row 5
+    only in column 5), which products keep; the products of those zeros are skipped (they add
+    only signed zeros), 78 multiplications instead of 216."""
+    if not structured:
+        for i in range(6):
+            for j in range(6):
+                s = X[i, 0] * Y[0, j]
+                for k in range(1, 6):
+                    s += X[i, k] * Y[k, j]
+                out[i, j] = s
+        return
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = X[i, 0] * Y[0, j] + X[i, 1] * Y[1, j] + X[i, 2] * Y[2, j]
+        for j in range(3, 5):
+            out[i, j] = (
+                X[i, 0] * Y[0, j] + X[i, 1] * Y[1, j] + X[i, 2] * Y[2, j]
+                + X[i, 3] * Y[3, j] + X[i, 4] * Y[4, j]
+            )  # fmt: skip
+        out[i, 5] = X[i, 0] * Y[0, 5] + X[i, 1] * Y[1, 5] + X[i, 2] * Y[2, 5] + X[i, 5] * Y[5, 5]
+    for i in range(3, 5):
+        for j in range(3, 5):
+            out[i, j] = X[i, 3] * Y[3, j] + X[i, 4] * Y[4, j]
+        for j in (0, 1, 2, 5):
+            out[i, j] = 0.0  # the structural zeros, so a reused out holds nothing stale
+    for j in range(5):
+        out[5, j] = 0.0
+    out[5, 5] = X[5, 5] * Y[5, 5]
+
+
+@nb.njit(cache=True, inline="always")
+def _pow2_exponent(x):
+    """``e`` with ``2**(e-1) <= x < 2**e`` for ``x > 0`` (``math.frexp``, no logarithm)."""
+    return math.frexp(x)[1]
+
+
+@nb.njit(cache=True, inline="always")
+def _has_augmented_structure(M):
+    for i in range(3, 6):
+        for j in range(6):
+            if M[i, j] != 0.0 and not (i < 5 and 3 <= j <= 4):
+                return False
+    return True
+
+
+@nb.njit(cache=True, inline="always")
+def _expm_scratch():
+    """Work arrays of :func:`_expm6`: X, X2, X3, X4, P, T (6x6), the balancing d and 1 / d."""
+    return (np.zeros((6, 6)), np.zeros((6, 6)), np.zeros((6, 6)), np.zeros((6, 6)),
+            np.zeros((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6))  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always")
+def _balance_structured(M, d):
+    """``d``: powers of two balancing ``M`` of the augmented matrix's zero pattern. The held
+    input's column (its row is zero) shrunk alone; then q and theta together against the rest
+    (alpha' = q, q' = M_alpha alpha: the plant's scales differ there)."""
+    for i in range(6):
+        d[i] = 1.0
+    col = abs(M[0, 5]) + abs(M[1, 5]) + abs(M[2, 5])
+    if col > _LONE_NORM:
+        d[5] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
+    r = abs(M[1, 0]) + abs(M[1, 3]) + abs(M[1, 4]) + abs(M[1, 5]) * d[5]
+    col = abs(M[0, 1])
+    if r > 0.0 and col > 0.0:
+        d[1] = d[2] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
+
+
+@nb.njit(cache=True, inline="always")
+def _balance_general(M, d):
+    """``d``: two sweeps of the Parlett-Reinsch iteration in powers of two; a row or column
+    whose partner is zero is shrunk alone."""
+    for i in range(6):
+        d[i] = 1.0
+    for _sweep in range(2):
+        for i in range(6):
+            r = 0.0
+            col = 0.0
+            for j in range(6):
+                if j != i:
+                    r += abs(M[i, j]) * d[j]
+                    col += abs(M[j, i]) / d[j]
+            r /= d[i]
+            col *= d[i]
+            if r > 0.0 and col > 0.0:
+                d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
+            elif col > _LONE_NORM:
+                d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
+            elif r > _LONE_NORM:
+                d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
+
+
+@nb.njit(cache=True, inline="always")
+def _balanced_and_scaled(M, X, d, inv_d):
+    """``X = 2**-s D^-1 M D`` with ``D = diag(d)`` and the least ``s >= 0`` that brings its 1-norm
+    to <= 1/4; returns ``s`` (the squarings), leaves ``1 / d`` in ``inv_d``."""
+    # d holds powers of two: d[j] / d[i] == d[j] * (1 / d[i]) exactly, without 72 divisions.
+    for i in range(6):
+        inv_d[i] = 1.0 / d[i]
+    norm = 0.0
+    for j in range(6):
+        s = 0.0
+        for i in range(6):
+            X[i, j] = M[i, j] * (d[j] * inv_d[i])
+            s += abs(X[i, j])
+        norm = max(norm, s)
+    squarings = 0
+    if norm > 0.25:
+        squarings = _pow2_exponent(norm / 0.25)
+        for i in range(6):
+            for j in range(6):
+                X[i, j] = math.ldexp(X[i, j], -squarings)
+    return squarings
+
+
+@nb.njit(cache=True, inline="always")
+def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
+    """``out[:rows] = expm(M)[:rows]`` for one 6x6 ``M``: the algorithm of
+    :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, scaling to
+    a 1-norm <= 1/4, squaring), with two additions. ``M`` is first balanced by a diagonal
+    similarity ``D^-1 M D`` of powers of two (exact in floating point), which for the plant's
+    maps brings the 1-norm from ~4 (the elevator column) to ~0.2 and so saves about four
+    squarings; and a matrix with the augmented matrix's zero pattern is multiplied without its
+    structural zeros. Both depend on ``M`` alone. The other arguments are work arrays.
+    """
+    c = _TAYLOR
+    structured = _has_augmented_structure(M)
+    if structured:
+        _balance_structured(M, d)
+    else:
+        _balance_general(M, d)
+    squarings = _balanced_and_scaled(M, X, d, inv_d)
+    _matmul6(X, X, X2, structured)
+    _matmul6(X2, X, X3, structured)
+    _matmul6(X2, X2, X4, structured)
+    for i in range(6):
+        for j in range(6):
+            P[i, j] = c[9] * X[i, j] + c[10] * X2[i, j] + c[11] * X3[i, j] + c[12] * X4[i, j]
+        P[i, i] += c[8]
+    _matmul6(X4, P, T, structured)
+    for i in range(6):
+        for j in range(6):
+            P[i, j] = c[5] * X[i, j] + c[6] * X2[i, j] + c[7] * X3[i, j] + T[i, j]
+        P[i, i] += c[4]
+    _matmul6(X4, P, T, structured)
+    for i in range(6):
+        for j in range(6):
+            T[i, j] = c[1] * X[i, j] + c[2] * X2[i, j] + c[3] * X3[i, j] + T[i, j]
+        T[i, i] += c[0]
+    for _ in range(squarings):
+        _matmul6(T, T, P, structured)
+        for i in range(6):
+            for j in range(6):
+                T[i, j] = P[i, j]
+    for i in range(rows):
+        for j in range(6):
+            out[i, j] = T[i, j] * (d[i] * inv_d[j])
+
+
+@nb.njit(cache=True)
+def expm6_stack(Ms, out):
+    """``out[b] = expm(Ms[b])`` for a stack of 6x6 matrices ``(n_b, 6, 6)`` (:func:`_expm6`)."""
+    X, X2, X3, X4, P, T, d, inv_d = _expm_scratch()
+    for b in range(Ms.shape[0]):
+        _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d, inv_d)
+
+
+#: Maps per iteration of the parallel loop (numba hoists the work arrays: one set per thread).
+ZOH_CHUNK = 64
+#: Maps computed side by side: the work arrays are ``(6, 6, ZOH_LANES)``, so every entry of a
+#: product is one loop over the lanes, which the compiler turns into vector instructions.
+ZOH_LANES = 16
+
+
+@nb.njit(cache=True, inline="always")
+def _matmul6_lanes(X, Y, out, lanes):
+    """``out[:, :, l] = X[:, :, l] @ Y[:, :, l]`` for ``l < lanes``: :func:`_matmul6`'s
+    structured product (same terms, same order), lane by lane."""
+    for i in range(3):
+        for j in range(3):
+            for l in range(lanes):
+                out[i, j, l] = (
+                    X[i, 0, l] * Y[0, j, l] + X[i, 1, l] * Y[1, j, l] + X[i, 2, l] * Y[2, j, l]
+                )
+        for j in range(3, 5):
+            for l in range(lanes):
+                out[i, j, l] = (
+                    X[i, 0, l] * Y[0, j, l] + X[i, 1, l] * Y[1, j, l] + X[i, 2, l] * Y[2, j, l]
+                    + X[i, 3, l] * Y[3, j, l] + X[i, 4, l] * Y[4, j, l]
+                )  # fmt: skip
+        for l in range(lanes):
+            out[i, 5, l] = (
+                X[i, 0, l] * Y[0, 5, l] + X[i, 1, l] * Y[1, 5, l] + X[i, 2, l] * Y[2, 5, l]
+                + X[i, 5, l] * Y[5, 5, l]
+            )  # fmt: skip
+    for i in range(3, 5):
+        for j in range(3, 5):
+            for l in range(lanes):
+                out[i, j, l] = X[i, 3, l] * Y[3, j, l] + X[i, 4, l] * Y[4, j, l]
+    for l in range(lanes):
+        out[5, 5, l] = X[5, 5, l] * Y[5, 5, l]
+
+
+@nb.njit(cache=True, inline="always")
+def _taylor_terms_lanes(out, X, X2, X3, Y, a, b, c, w, diagonal, lanes):
+    """``out = a X + b X2 + c X3 + w Y + diagonal I`` lane by lane, summed in that order (``w``
+    = 1 leaves ``Y`` exact; ``out`` may be ``Y``): one Paterson-Stockmeyer step of
+    :func:`_expm6`."""
+    for i in range(6):
+        for j in range(6):
+            for l in range(lanes):
+                out[i, j, l] = a * X[i, j, l] + b * X2[i, j, l] + c * X3[i, j, l] + w * Y[i, j, l]
+        for l in range(lanes):
+            out[i, i, l] += diagonal
+
+
+@nb.njit(cache=True, inline="always")
+def _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squarings):
+    """``out[first + l] = zoh_transition(...)[first + l]`` for ``l < lanes``: :func:`_expm6` on
+    the augmented matrix times ``dt``, lane-wise. Each lane is balanced, scaled and squared as
+    :func:`_expm6` does it alone (a lane that needs fewer squarings than another keeps its
+    value), with the same operations in the same order: the same bits. ``W`` ``(8, 6, 6,
+    ZOH_LANES)`` holds M, X, X2, X3, X4, P, T and a squaring's product; structural zeros are
+    never written, so ``W`` must start zeroed."""
+    c = _TAYLOR
+    M, X, X2, X3, X4, P, T, T2 = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7]
+    most = 0
+    for l in range(lanes):  # the augmented matrix, its balancing and scaling, lane by lane
+        b = first + l
+        for i in range(3):
+            for j in range(3):
+                M[i, j, l] = A[b, i, j] * dt
+            M[i, 3, l] = amplitude[b, i] * dt
+            M[i, 5, l] = B[b, i, 0] * dt
+        M[3, 4, l] = omega[b] * dt
+        M[4, 3, l] = -omega[b] * dt
+        _balance_structured(M[:, :, l], d[:, l])
+        k = _balanced_and_scaled(M[:, :, l], X[:, :, l], d[:, l], inv_d[:, l])
+        squarings[l] = k
+        most = max(most, k)
+    # Degree-12 Taylor by Paterson-Stockmeyer, as in _expm6, every lane at once.
+    _matmul6_lanes(X, X, X2, lanes)
+    _matmul6_lanes(X2, X, X3, lanes)
+    _matmul6_lanes(X2, X2, X4, lanes)
+    _taylor_terms_lanes(P, X, X2, X3, X4, c[9], c[10], c[11], c[12], c[8], lanes)
+    _matmul6_lanes(X4, P, T, lanes)
+    _taylor_terms_lanes(P, X, X2, X3, T, c[5], c[6], c[7], 1.0, c[4], lanes)
+    _matmul6_lanes(X4, P, T, lanes)
+    _taylor_terms_lanes(T, X, X2, X3, T, c[1], c[2], c[3], 1.0, c[0], lanes)
+    for s in range(most):
+        _matmul6_lanes(T, T, T2, lanes)
+        for i in range(6):
+            for j in range(6):
+                for l in range(lanes):
+                    T[i, j, l] = T2[i, j, l] if s < squarings[l] else T[i, j, l]
+    for l in range(lanes):
+        for i in range(5):
+            for j in range(6):
+                out[first + l, i, j] = T[i, j, l] * (d[i, l] * inv_d[j, l])
+
+
+def _zoh_maps(A, B, amplitude, omega, dt, out):
+    """``out[b] = zoh_transition(...)[b]`` (``(n, 5, 6)``, any strides) from ``A`` ``(n, 3, 3)``,
+    ``B`` ``(n, 3, 1)``, ``amplitude`` ``(n, 3)``, ``omega`` ``(n,)``: the augmented matrix of
+    :func:`hfv_gym.integration.augmented_matrix` times ``dt`` and its exponential
+    (:func:`_zoh_lanes`), written straight into ``out`` (rows of the episode table)."""
+    n = A.shape[0]
+    for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
+        W = np.zeros((8, 6, 6, ZOH_LANES))
+        d = np.empty((6, ZOH_LANES))
+        inv_d = np.empty((6, ZOH_LANES))
+        squarings = np.empty(ZOH_LANES, dtype=np.int64)
+        stop = min(n, (chunk + 1) * ZOH_CHUNK)
+        for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
+            lanes = min(ZOH_LANES, stop - first)
+            _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squarings)
+
+
+_zoh_batch = Batched(_zoh_maps, "zoh_maps", per_thread=2 * ZOH_CHUNK)
+
+
+def zoh_maps(A, B, amplitude, omega, dt: float, out, threads: int = 1) -> None:
+    """:func:`_zoh_maps` on ``threads`` threads (one unless asked; the same bits either way).
+    Arrays as there: float64, ``A``, ``B``, ``amplitude``, ``omega`` C-contiguous."""
+    _zoh_batch(A.shape[0], threads, A, B, amplitude, omega, dt, out)
