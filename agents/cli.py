@@ -25,7 +25,7 @@ def _ship(argv: list[str]) -> int:
 
 #: First positional word -> handler of the remaining arguments.
 def _sweep(argv: list[str]) -> int:
-    from agents.sweep import sweep_main
+    from agents.sweep.cli import sweep_main
 
     return sweep_main(argv)
 

@@ -13,8 +13,8 @@ import json
 from pathlib import Path
 
 from agents.config import EVAL_SEED
-from agents.provenance import commit
 from agents.registry import TRAINED_DIR, list_agents
+from hfv_gym.util.provenance import commit
 
 
 def _read(path: Path) -> dict[str, list[float]]:

@@ -86,7 +86,7 @@ def _read_metadata(folder: Path) -> dict:
 
 
 def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, label: str):
-    from agents.train import algo_class
+    from agents.algos import algo_class
 
     algo = metadata.get("algo")
     labels = metadata.get("observation_labels")
@@ -96,13 +96,15 @@ def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, labe
             f"this hfv_gym observes {list(OBSERVATION_LABELS)}"
         )
     try:
-        model = algo_class(algo).load(
+        cls = algo_class(algo)
+    except ValueError as e:
+        raise ValueError(f"agent {label!r}: unknown algo {algo!r} in its metadata") from e
+    try:
+        model = cls.load(
             model_path,
             device="cpu",
             custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0},
         )
-    except KeyError as e:
-        raise ValueError(f"agent {label!r}: unknown algo {algo!r} in its metadata") from e
     except Exception as e:  # a damaged zip fails in many ways (BadZipFile, AssertionError, ...)
         raise ValueError(
             f"{model_path} is not a readable stable-baselines3 {algo} model: {e}"

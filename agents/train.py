@@ -17,32 +17,24 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecNormalize
 
+from agents.algos import algo_class
 from agents.callbacks import Checkpoints, HeldOutEval, RunClock, SaveNormalizer, checkpoint_steps
 from agents.config import EVAL_SEED, FINAL_EVAL_SEED, ON_POLICY, TRAIN_SEED_BASE, TrainConfig
 from agents.envs import make_env
 from agents.hyperparams import default_file, load_hyperparams, make_action_noise
-from agents.provenance import commit
 from agents.registry import make_policy
 from hfv_gym.observation import OBSERVATION_LABELS
 from hfv_gym.scenarios import get_scenario
+from hfv_gym.util.provenance import commit
 
 #: Fields that may change between invocations of one run (resuming with more steps, say).
 RESUMABLE_CHANGES = ("timesteps", "progress_bar", "verbose", "eval_freq", "checkpoint_freq")
 #: Seed offset of each resume's training environments, far from every other seed in use.
 RESUME_SEED_STRIDE = 100_000_000
-
-
-def algo_class(algo: str):
-    if algo == "ppo_lstm":
-        from sb3_contrib import RecurrentPPO
-
-        return RecurrentPPO
-    return {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
 
 
 def train(config: TrainConfig, command: str | None = None) -> Path:

@@ -2,7 +2,7 @@
 
 hfv-bench run --quick                      # every classical controller and shipped agent
 hfv-bench run --policies ndi-hybrid,repaired-hybrid-ndi --workers 2 --out results/mine
-hfv-bench run --ray local                  # the same units as Ray tasks (issue 7)
+hfv-bench run --ray local                  # the same units as Ray tasks
 hfv-bench perf --json perf.json            # the speed figures of every layer, one run
 hfv-bench report results/quick             # re-render report.md and figures, no re-run
 """
@@ -24,13 +24,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from agents import provenance
 from benchmarks import report
 from benchmarks.policies import check_names, make_policy, valid_names
-from benchmarks.runner import ResultStore, atomic_write_bytes, make_executor, make_units, run_units
+from benchmarks.runner import ResultStore, make_executor, make_units, run_units
 from benchmarks.suite import SWEEPS, get_suite
 from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.core import design_model, make_config
+from hfv_gym.util.atomic import atomic_write
+from hfv_gym.util.provenance import commit
 
 DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
 VERSIONED = (
@@ -47,9 +48,6 @@ VERSIONED = (
     "pyarrow",
     "matplotlib",
 )
-
-
-commit = provenance.commit  # one definition: agents.provenance
 
 
 def versions() -> dict[str, str]:
@@ -95,12 +93,7 @@ def cmd_run(args) -> int:
     reused = sum(store.check(u) == "ok" for u in units)
     tic = time.perf_counter()
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-    if args.ray:  # issue 7: the same units as Ray tasks (benchmarks.ray_executor)
-        from benchmarks.ray_executor import make_executor as ray_executor
-
-        executor = ray_executor(args.workers, args.ray)
-    else:
-        executor = make_executor(args.workers)
+    executor = make_executor(args.workers, ray=args.ray)
     results = run_units(
         units,
         store,
@@ -159,7 +152,7 @@ def cmd_run(args) -> int:
         },
         "platform": platform.platform(),
     }
-    atomic_write_bytes(out / "metadata.json", json.dumps(meta, indent=1).encode())
+    atomic_write(out / "metadata.json", json.dumps(meta, indent=1).encode())
     print_headline(out, *report.render(out, log=lambda m: print(m, file=sys.stderr)))
     print(
         f"\n{len(units)} units, {meta['env_steps']} env steps, wall {wall:.1f} s; "
@@ -226,7 +219,7 @@ def cmd_perf(args) -> int:
             "failed": failed,
             "records": records,
         }
-        atomic_write_bytes(Path(args.json), json.dumps(payload, indent=1).encode())
+        atomic_write(Path(args.json), json.dumps(payload, indent=1).encode())
         print(f"wrote {args.json}", file=sys.stderr)
     return 1 if failed else 0
 
@@ -246,7 +239,7 @@ def cmd_cost(args) -> int:
     if args.json:
         payload = {"commit": commit(), "command": " ".join(["hfv-bench"] + sys.argv[1:]),
                    "versions": versions(), "records": records}  # fmt: skip
-        atomic_write_bytes(Path(args.json), json.dumps(payload, indent=1).encode())
+        atomic_write(Path(args.json), json.dumps(payload, indent=1).encode())
         print(f"wrote {args.json}", file=sys.stderr)
     return 0
 

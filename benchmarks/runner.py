@@ -4,8 +4,8 @@ A :class:`Unit` is one policy on one or more (scenario, seed chunk) cells. :func
 pure function of it: it builds the policy on the scenario's design model, runs the cells through
 :func:`benchmarks.rollout.rollout_batch` and returns the tidy metric rows (and, for traced cells,
 the first seed's time series). Nothing else is shared, so any executor can run units anywhere:
-:class:`SerialExecutor`, :class:`ProcessExecutor` (local processes), or a Ray executor (issue 7)
-with the same ``imap(fn, items)`` method.
+the executors of :mod:`hfv_gym.util.executors` (in this process, local worker processes, Ray
+tasks: :func:`make_executor`).
 
 :class:`ResultStore` persists each unit's result as ``units/<unit id>.npz``, written atomically
 (a temporary file, then ``os.replace``), and records its sha256 in ``manifest.json`` (also
@@ -23,18 +23,15 @@ import hashlib
 import io
 import json
 import math
-import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from agents.atomic import atomic_write
 from benchmarks.metrics import trajectory_rows
 from benchmarks.policies import make_policy
 from benchmarks.rollout import rollout_batch
@@ -42,8 +39,14 @@ from benchmarks.suite import Suite
 from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.core import design_model, make_config
 from hfv_gym.scenarios import Scenario
+from hfv_gym.util.atomic import atomic_write
+from hfv_gym.util.executors import Executor, SerialExecutor
+from hfv_gym.util.process_pool import ProcessPool
+from hfv_gym.util.ray_tasks import RayExecutor
 
 TRACE_DIAGNOSTICS = ("disturbance_estimate",)
+#: The results folder's lock file (see :meth:`ResultStore.lock`).
+LOCK_FILE = ".lock"
 
 
 @dataclass(frozen=True)
@@ -195,48 +198,18 @@ def _trace(traj) -> dict[str, np.ndarray]:
 # -- executors -------------------------------------------------------------------------------
 
 
-class SerialExecutor:
-    """Runs items one after another in this process."""
+def make_executor(workers: int, ray: str | None = None) -> Executor:
+    """Where units run: Ray tasks at ``ray`` if given, else ``workers`` local processes.
 
-    def imap(self, fn: Callable, items: list) -> Iterator:
-        for item in items:
-            yield fn(item)
-
-
-class ProcessExecutor:
-    """Runs items on ``workers`` local processes; yields results as they complete.
-
-    Workers come from a fork server, not from forking this process: a process that has loaded
-    torch (an agent, checked before the run) deadlocks its forked children in torch's thread
-    pool, and a forked child would also inherit the command's signal handlers.
+    On Ray each unit asks for one CPU and runs from the driver's working directory where that
+    exists on the node (a relative agent path means the same there); results travel back and
+    only the driver writes the results folder, so it need not be on shared storage.
     """
-
-    def __init__(self, workers: int) -> None:
-        if workers < 1:
-            raise ValueError(f"workers must be >= 1, got {workers}")
-        self.workers = workers
-
-    def imap(self, fn: Callable, items: list) -> Iterator:
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["benchmarks.runner"])  # numpy, scipy, hfv_gym: no torch
-        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
-        futures = [pool.submit(fn, item) for item in items]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        except BaseException:
-            # interrupted (or a unit failed): stop the workers now rather than let them finish
-            # units nobody will store; what was stored stays, and a rerun resumes from it
-            processes = list((getattr(pool, "_processes", None) or {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                process.kill()  # a worker blocked in native code would ignore SIGTERM
-            raise
-        pool.shutdown(wait=True)
-
-
-def make_executor(workers: int):
-    return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
+    if ray is not None:
+        return RayExecutor(ray, num_cpus=1, cwd=os.getcwd())
+    if workers == 1:
+        return SerialExecutor()
+    return ProcessPool(workers, preload=("benchmarks.runner",))  # numpy, scipy, hfv_gym: no torch
 
 
 # -- the results store -----------------------------------------------------------------------
@@ -248,9 +221,6 @@ def sha256_file(path: Path) -> str:
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
-
-
-atomic_write_bytes = atomic_write  # agents.atomic
 
 
 class ResultStore:
@@ -275,33 +245,24 @@ class ResultStore:
     @contextlib.contextmanager
     def lock(self):
         """Hold ``root/.lock`` while writing: two runs into one folder would race on the
-        manifest. A lock left by a process that no longer exists is taken over."""
+        manifest. The lock is the operating system's (``flock``, through ``filelock``): it is
+        released when its holder ends, however it ends, so a lock file left behind blocks
+        nobody. ValueError at once when another process holds it."""
+        from filelock import FileLock, Timeout
+
         self.root.mkdir(parents=True, exist_ok=True)
-        path = self.root / ".lock"
-        for _ in range(2):
-            try:
-                fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                try:
-                    pid = int(path.read_text().strip() or 0)
-                except (OSError, ValueError):
-                    pid = 0
-                if pid and _alive(pid):
-                    raise ValueError(
-                        f"another hfv-bench run (pid {pid}) is writing to {self.root}; wait for it "
-                        f"or choose another --out"
-                    ) from None
-                path.unlink(missing_ok=True)  # stale: its process is gone
-                continue
-            with os.fdopen(fd, "w") as f:
-                f.write(str(os.getpid()))
-            break
-        else:
-            raise ValueError(f"could not take the lock {path}")
+        lock = FileLock(self.root / LOCK_FILE, timeout=0)
+        try:
+            lock.acquire()
+        except Timeout:
+            raise ValueError(
+                f"another hfv-bench run is writing to {self.root} (it holds "
+                f"{self.root / LOCK_FILE}); wait for it or choose another --out"
+            ) from None
         try:
             yield
         finally:
-            path.unlink(missing_ok=True)
+            lock.release()
 
     def path(self, unit: Unit) -> Path:
         return self.units_dir / f"{unit.id}.npz"
@@ -345,7 +306,7 @@ class ResultStore:
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
         data = buffer.getvalue()
-        atomic_write_bytes(self.path(unit), data)
+        atomic_write(self.path(unit), data)
         self.manifest[unit.id] = {
             "sha256": hashlib.sha256(data).hexdigest(),
             "spec_hash": unit.spec_hash,
@@ -353,7 +314,7 @@ class ResultStore:
             "cells": [[c.scenario.name, c.seeds[0], c.seeds[-1], len(c.seeds)] for c in unit.cells],
             "seconds": result.seconds,
         }
-        atomic_write_bytes(
+        atomic_write(
             self.manifest_path,
             json.dumps({"units": self.manifest}, indent=1, sort_keys=True).encode(),
         )
@@ -405,16 +366,6 @@ def _run_units(units, store, executor, progress, log) -> list[UnitResult]:
         bar.set_postfix_str(result.unit.policy, refresh=False)
     bar.close()
     return [store.load(unit) for unit in units]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _progress(total: int, enabled: bool):

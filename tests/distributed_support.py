@@ -10,7 +10,9 @@ import dataclasses
 import os
 from pathlib import Path
 
-from agents.sweep import SweepSpec, make_jobs, run_job
+from agents.sweep.jobs import make_jobs
+from agents.sweep.run_job import run_job
+from agents.sweep.spec import SweepSpec
 
 #: 256 steps of PPO on 2 envs, a checkpoint every 128 steps, a final evaluation of 2 episodes.
 TINY = dict(
@@ -32,7 +34,7 @@ def tiny_jobs(runs_dir, seeds=(0, 1)):
 
 def crash_once_mid_run(job):
     """Seed 1's first attempt dies (``os._exit``) inside ``learn`` once the 128-step checkpoint
-    is written; every other attempt is a plain :func:`agents.sweep.run_job`."""
+    is written; every other attempt is a plain :func:`agents.sweep.run_job.run_job`."""
     marker = Path(job.config.runs_dir) / f"{job.name}.crashed"
     if job.config.seed == 1 and not marker.exists():
         marker.write_text("the first attempt died here\n")

@@ -6,16 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from benchmarks.runner import (
-    ProcessExecutor,
-    ResultStore,
-    SerialExecutor,
-    make_units,
-    run_unit,
-    run_units,
-)
+from benchmarks.runner import LOCK_FILE, ResultStore, make_executor, make_units, run_unit, run_units
 from benchmarks.suite import SUITES, Suite, SuiteScenario, get_suite, sweep_scenario
 from hfv_gym.scenarios import SCENARIOS
+from hfv_gym.util.executors import SerialExecutor
+from hfv_gym.util.process_pool import ProcessPool
 
 POLICIES = ["repaired-hybrid-ndi", "pid-cascade"]
 
@@ -94,7 +89,7 @@ def rows_of(results):
 def test_workers_give_the_same_results_as_one_process(tmp_path):
     units = make_units(tiny_suite(), POLICIES)
     one = run_units(units, ResultStore(tmp_path / "one"), SerialExecutor(), progress=False)
-    two = run_units(units, ResultStore(tmp_path / "two"), ProcessExecutor(2), progress=False)
+    two = run_units(units, ResultStore(tmp_path / "two"), make_executor(2), progress=False)
     assert rows_of(one) == rows_of(two)
     assert [r.unit.id for r in one] == [
         r.unit.id for r in two
@@ -160,16 +155,77 @@ def test_run_unit_is_pure_and_returns_tidy_rows():
     assert {r[3] for r in a.rows} == {"theta", "elevator", "episode"}
 
 
-def test_two_runs_cannot_write_one_folder_but_a_stale_lock_is_taken_over(tmp_path):
-    import os
-    import subprocess
+HOLD_THE_LOCK = """
+import sys, time
+from benchmarks.runner import ResultStore
+with ResultStore(sys.argv[1]).lock():
+    print("held", flush=True)
+    time.sleep(120)
+"""
 
+
+def test_a_held_lock_refuses_a_second_run_and_a_dead_holders_lock_file_blocks_nobody(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    assert make_executor(1).__class__ is SerialExecutor
+    assert isinstance(make_executor(2), ProcessPool)
     units = make_units(tiny_suite(scenarios_per_unit=2), ["pid-cascade"])[:1]
-    (tmp_path / ".lock").write_text(str(os.getpid()))  # a live process holds it
-    with pytest.raises(ValueError, match="another hfv-bench run"):
-        run_units(units, ResultStore(tmp_path), SerialExecutor(), progress=False)
-    gone = subprocess.Popen(["true"])
-    gone.wait()
-    (tmp_path / ".lock").write_text(str(gone.pid))  # its process has exited
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD_THE_LOCK, str(tmp_path)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline() == "held\n"
+        with pytest.raises(ValueError, match="another hfv-bench run is writing to"):
+            run_units(units, ResultStore(tmp_path), SerialExecutor(), progress=False)
+        holder.send_signal(signal.SIGKILL)  # no clean-up: the lock file stays behind
+        holder.wait()
+    finally:
+        holder.kill()
+    assert (tmp_path / LOCK_FILE).exists()
     assert run_units(units, ResultStore(tmp_path), SerialExecutor(), progress=False)
-    assert not (tmp_path / ".lock").exists()
+    # A lock file just created by another process (still empty), or holding a stale pid, is no
+    # lock: only a process holding the operating system's lock is.
+    for content in ("", "0", str(holder.pid), "not a pid"):
+        (tmp_path / LOCK_FILE).write_text(content)
+        with ResultStore(tmp_path).lock():
+            pass
+
+
+def _contend(root, barrier, trials, held):
+    """One of two processes: per trial, try the lock at the same moment as the other one."""
+    import os
+
+    store = ResultStore(root)
+    for trial in range(trials):
+        barrier.wait()
+        try:
+            with store.lock():
+                held.put((trial, os.getpid()))
+                barrier.wait()  # hold it until the other one has tried
+        except ValueError:
+            barrier.wait()
+
+
+def test_two_processes_racing_for_the_lock_never_both_hold_it(tmp_path):
+    import multiprocessing
+
+    trials = 20
+    context = multiprocessing.get_context("spawn")
+    barrier, held = context.Barrier(2), context.Queue()
+    racers = [
+        context.Process(target=_contend, args=(str(tmp_path), barrier, trials, held))
+        for _ in range(2)
+    ]
+    for racer in racers:
+        racer.start()
+    for racer in racers:
+        racer.join(timeout=120)
+        assert racer.exitcode == 0
+    winners: dict[int, list[int]] = {}
+    while not held.empty():
+        trial, pid = held.get()
+        winners.setdefault(trial, []).append(pid)
+    assert sorted(winners) == list(range(trials))  # someone got it every time...
+    assert all(len(pids) == 1 for pids in winners.values()), winners  # ... never two at once

@@ -15,10 +15,13 @@ ray = pytest.importorskip("ray")
 import distributed_support  # noqa: E402
 from distributed_support import TINY_ARGS, crash_once_or_gather, must_not_run, tiny_jobs  # noqa: E402
 
-from agents.ray_support import RayTasks, check_address, connect, shutdown  # noqa: E402
-from agents.sweep import ATTEMPTS_LOG, JOB_LOG, RayJobs, is_done, run_sweep, sweep_main  # noqa: E402
-from benchmarks.ray_executor import RayExecutor, make_executor  # noqa: E402
-from benchmarks.runner import ResultStore, SerialExecutor, make_units, run_unit, run_units  # noqa: E402
+from agents.sweep.cli import sweep_main  # noqa: E402
+from agents.sweep.driver import run_sweep  # noqa: E402
+from agents.sweep.jobs import is_done  # noqa: E402
+from agents.sweep.records import ATTEMPTS_LOG, JOB_LOG  # noqa: E402
+from benchmarks.runner import ResultStore, make_executor, make_units, run_unit, run_units  # noqa: E402
+from hfv_gym.util.executors import SerialExecutor  # noqa: E402
+from hfv_gym.util.ray_tasks import RayExecutor, check_address, connect, shutdown  # noqa: E402
 from benchmarks.suite import Suite, SuiteScenario  # noqa: E402
 from hfv_gym.scenarios import SCENARIOS  # noqa: E402
 
@@ -44,8 +47,8 @@ def test_addresses_are_checked_and_connecting_twice_reuses_the_session():
     before = ray.get_runtime_context().get_node_id()
     assert connect("local") is ray and ray.get_runtime_context().get_node_id() == before
     assert ray.cluster_resources()["CPU"] == 2
-    with pytest.raises(ValueError, match="max_retries must be >= 0"):
-        RayTasks("local", max_retries=-1)
+    with pytest.raises(ValueError, match="max_attempts must be an integer >= 1, got 0"):
+        RayExecutor("local", max_attempts=0)
     assert isinstance(make_executor(1, ray="local"), RayExecutor)
     assert isinstance(make_executor(1), SerialExecutor)
 
@@ -88,13 +91,13 @@ def test_benchmark_units_on_ray_give_the_serial_tables(tmp_path):
     # A unit that raises on every attempt surfaces its error instead of a partial table.
     broken = dataclasses.replace(units[0], policy="no-such-policy")
     with pytest.raises(ValueError, match="unknown policy 'no-such-policy'"):
-        list(RayExecutor("local", max_retries=0).imap(run_unit, [broken]))
+        list(RayExecutor("local", max_attempts=1).imap(run_unit, [broken]))
 
 
 def test_sweep_on_ray_retries_a_killed_worker_resumes_gathers_and_skips_finished_jobs(tmp_path):
     jobs = tiny_jobs(tmp_path)
     logs = []
-    record = run_sweep(jobs, RayJobs("local"), job_fn=crash_once_or_gather, log=logs.append)
+    record = run_sweep(jobs, RayExecutor("local"), job_fn=crash_once_or_gather, log=logs.append)
     assert [j["status"] for j in record["jobs"]] == ["trained", "trained"], logs
     for job in jobs:
         assert is_done(job)
@@ -112,7 +115,7 @@ def test_sweep_on_ray_retries_a_killed_worker_resumes_gathers_and_skips_finished
     assert (jobs[1].run_dir / "checkpoints").is_dir()  # seed 1 saw the probe: nothing copied
     assert not list(tmp_path.glob(".sweep-probe-*"))
     # Run again: every job is finished, nothing is submitted.
-    again = run_sweep(jobs, RayJobs("local"), job_fn=must_not_run, log=logs.append)
+    again = run_sweep(jobs, RayExecutor("local"), job_fn=must_not_run, log=logs.append)
     assert [j["status"] for j in again["jobs"]] == ["skipped", "skipped"]
     # The command line on Ray finds them finished too (and reuses this module's Ray session).
     argv = ["--algos", "ppo", "--seeds", "0-1", "--runs-dir", str(tmp_path), *TINY_ARGS]

@@ -14,21 +14,14 @@ from distributed_support import (
     tiny_jobs,
 )
 
-from agents.sweep import (
-    ATTEMPTS_LOG,
-    DONE_MARKER,
-    JOB_LOG,
-    JobFailedError,
-    LocalJobs,
-    SweepSpec,
-    is_done,
-    make_jobs,
-    parse_seeds,
-    run_sweep,
-    spec_from_args,
-    sweep_main,
-    sweep_parser,
-)
+from agents.sweep.archive import pack, unpack
+from agents.sweep.cli import spec_from_args, sweep_main, sweep_parser
+from agents.sweep.driver import run_sweep
+from agents.sweep.jobs import is_done, make_jobs
+from agents.sweep.records import ATTEMPTS_LOG, DONE_MARKER, JOB_LOG
+from agents.sweep.spec import SweepSpec, parse_seeds
+from hfv_gym.util.executors import TaskFailedError
+from hfv_gym.util.fresh_processes import FreshProcesses
 
 
 def test_seeds_and_algos_parse_or_say_what_is_wrong():
@@ -125,21 +118,25 @@ def test_a_run_directory_with_other_settings_is_refused_before_anything_runs(tmp
 def test_local_workers_resubmit_a_job_whose_process_died(tmp_path):
     items = [str(tmp_path / "a"), str(tmp_path / "b")]
     logs = []
-    got = dict(LocalJobs(workers=2, max_attempts=2, log=logs.append).imap_items(die_first_time,
+    got = dict(FreshProcesses(workers=2, max_attempts=2, log=logs.append).imap_items(die_first_time,
                                                                                items))  # fmt: skip
     assert got == {items[0]: "a", items[1]: "b"}
     assert len(logs) == 2 and all("process died (exit code 3); retrying" in m for m in logs)
     # One attempt only: the death is final.
     (tmp_path / "c.died").unlink(missing_ok=True)
-    (result,) = LocalJobs(max_attempts=1, log=logs.append).imap_items(
-        die_first_time, [str(tmp_path / "c")]
+    (result,) = FreshProcesses(max_attempts=1, log=logs.append).imap_items(
+        die_first_time, [str(tmp_path / "c")], return_errors=True
     )
-    assert isinstance(result[1], JobFailedError) and "exit code 3" in str(result[1])
+    assert isinstance(result[1], TaskFailedError) and "exit code 3" in str(result[1])
     # An exception is retried too, and reported with its traceback when it persists.
-    with pytest.raises(JobFailedError, match="(?s)2 attempts; last raised.*broken job x"):
-        list(LocalJobs(max_attempts=2, log=logs.append).imap(always_raise, [str(tmp_path / "x")]))
-    with pytest.raises(ValueError, match="workers must be >= 1"):
-        LocalJobs(workers=0)
+    with pytest.raises(TaskFailedError, match="(?s)2 attempts; last raised.*broken job x"):
+        list(
+            FreshProcesses(max_attempts=2, log=logs.append).imap(
+                always_raise, [str(tmp_path / "x")]
+            )
+        )
+    with pytest.raises(ValueError, match="workers must be an integer >= 1, got 0"):
+        FreshProcesses(workers=0)
 
 
 @pytest.mark.slow
@@ -149,7 +146,7 @@ def test_local_sweep_retries_a_killed_job_resumes_it_and_never_reruns_finished_j
     jobs = tiny_jobs(tmp_path)
     logs = []
     record = run_sweep(
-        jobs, LocalJobs(workers=2, log=logs.append), job_fn=crash_once_mid_run, log=logs.append
+        jobs, FreshProcesses(workers=2, log=logs.append), job_fn=crash_once_mid_run, log=logs.append
     )
     assert [j["status"] for j in record["jobs"]] == ["trained", "trained"]
     assert any("ppo_train_s1: attempt 1 of 3 its process died (exit code 1)" in m for m in logs)
@@ -169,7 +166,7 @@ def test_local_sweep_retries_a_killed_job_resumes_it_and_never_reruns_finished_j
 
     # A second sweep submits nothing: a job function that fails if called is never called.
     stamps = {j.name: (j.run_dir / DONE_MARKER).stat().st_mtime_ns for j in jobs}
-    again = run_sweep(jobs, LocalJobs(workers=2), job_fn=must_not_run, log=logs.append)
+    again = run_sweep(jobs, FreshProcesses(workers=2), job_fn=must_not_run, log=logs.append)
     assert [j["status"] for j in again["jobs"]] == ["skipped", "skipped"]
     # ... and neither does the command line, which finds the same jobs finished.
     argv = ["--algos", "ppo", "--seeds", "0-1", "--runs-dir", str(tmp_path), *TINY_ARGS]
@@ -191,8 +188,6 @@ def test_local_sweep_retries_a_killed_job_resumes_it_and_never_reruns_finished_j
 
 
 def test_a_run_from_a_node_without_shared_storage_is_gathered_without_its_checkpoints(tmp_path):
-    from agents.sweep import _archive, _unpack
-
     worker = tmp_path / "worker" / "ppo_train_s0"
     (worker / "checkpoints").mkdir(parents=True)
     (worker / "tb" / "tb_1").mkdir(parents=True)
@@ -202,8 +197,28 @@ def test_a_run_from_a_node_without_shared_storage_is_gathered_without_its_checkp
     driver = tmp_path / "driver" / "ppo_train_s0"
     driver.mkdir(parents=True)
     (driver / "stale.txt").write_text("from an earlier, interrupted attempt")
-    _unpack(_archive(worker), driver)
+    unpack(pack(worker), driver)
     files = sorted(str(p.relative_to(driver)) for p in driver.rglob("*") if p.is_file())
     assert files == ["metadata.json", "tb/tb_1/events.out.tfevents.1"]
     assert (driver / "tb" / "tb_1" / "events.out.tfevents.1").read_bytes() == b"\x00\x01"
     assert sorted(p.name for p in driver.parent.iterdir()) == ["ppo_train_s0"]  # no leftovers
+
+
+def test_a_sweep_whose_jobs_are_all_done_does_not_start_ray(tmp_path, monkeypatch):
+    from agents.sweep.records import jsonable
+    from hfv_gym.util import ray_tasks
+
+    def no_ray(*args, **kwargs):
+        raise AssertionError("Ray was started although no job was left to run")
+
+    monkeypatch.setattr(ray_tasks, "connect", no_ray)
+    jobs = tiny_jobs(tmp_path)
+    for job in jobs:  # as a finished sweep leaves them
+        job.run_dir.mkdir(parents=True)
+        (job.run_dir / DONE_MARKER).write_text(json.dumps({"job": jsonable(job.key())}))
+    record = run_sweep(jobs, ray_tasks.RayExecutor("local"), job_fn=must_not_run, log=print)
+    assert [j["status"] for j in record["jobs"]] == ["skipped", "skipped"]
+    # The check can fail: with a job left, the same executor does reach for Ray.
+    (jobs[0].run_dir / DONE_MARKER).unlink()
+    with pytest.raises(AssertionError, match="Ray was started"):
+        run_sweep(jobs, ray_tasks.RayExecutor("local"), job_fn=must_not_run, log=print)

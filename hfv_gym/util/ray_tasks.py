@@ -11,8 +11,8 @@
 Ray is an optional dependency (the ``distributed`` extra) and is imported only when used. Task
 output is not forwarded to the driver (``log_to_driver=False``): jobs write their own log files.
 Retries are Ray's: a task whose worker process dies (killed, out of memory, node lost) or that
-raises is re-run up to ``max_retries`` times; the caller's function must therefore be safe to
-re-run (the sweep's jobs resume from their checkpoints, the benchmark's units are pure).
+raises is run again, up to ``max_attempts`` runs in all; the caller's function must therefore be
+safe to re-run (the sweep's jobs resume from their checkpoints, the benchmark's units are pure).
 """
 
 from __future__ import annotations
@@ -21,10 +21,12 @@ import os
 import re
 from collections.abc import Callable, Iterator
 
+from hfv_gym.util.executors import Executor, failure
+
 #: CPUs of a Ray instance started by ``--ray local`` (the machine is shared: keep it small).
 LOCAL_NUM_CPUS = min(2, os.cpu_count() or 1)
-#: Default re-runs of a failed task (the first run is not counted).
-MAX_RETRIES = 2
+#: Default runs of a task before it counts as failed, the first one included.
+MAX_ATTEMPTS = 3
 _HOST_PORT = re.compile(r"^[A-Za-z0-9_.\-\[\]:]+:\d+$")
 
 
@@ -95,52 +97,47 @@ def shutdown() -> None:
         ray.shutdown()
 
 
-class RayTasks:
-    """Run ``fn`` on every item as a Ray task; ``imap`` yields results as tasks complete.
+class RayExecutor(Executor):
+    """Runs ``fn`` on every item as a Ray task at ``address``; yields results as tasks complete.
 
-    The same ``imap(fn, items)`` interface as the executors of :mod:`benchmarks.runner`. Each task
-    asks for ``num_cpus`` CPUs, so a cluster runs as many at once as it has CPUs. A task is
-    retried ``max_retries`` times when its worker dies or it raises (``retry_exceptions``); a task
-    that still fails raises its error from ``imap`` after the remaining tasks are cancelled.
-    ``fn`` and the items travel by pickle: ``fn`` must be importable on every node (the repo is
-    installed there), or picklable by value. With ``cwd``, each task first changes to that
-    directory where it exists on the node, so relative paths mean what they mean on the driver.
+    Each task asks for ``num_cpus`` CPUs, so a cluster runs as many at once as it has CPUs. A
+    task is run up to ``max_attempts`` times when its worker dies or it raises (Ray's
+    ``max_retries`` with ``retry_exceptions``); a task that still fails raises its error from
+    ``imap_items`` after the remaining tasks are cancelled, or with ``return_errors`` comes out
+    as a :class:`hfv_gym.util.executors.TaskFailedError`. ``fn`` and the items travel by pickle:
+    ``fn`` must be importable on every node (the repo is installed there), or picklable by value.
+    With ``cwd``, each task first changes to that directory where it exists on the node, so
+    relative paths mean what they mean on the driver. Ray is started or joined only when there
+    is an item to run.
     """
 
     def __init__(
         self,
         address: str = "local",
-        max_retries: int = MAX_RETRIES,
+        max_attempts: int = MAX_ATTEMPTS,
         num_cpus: float = 1,
         cwd: str | None = None,
     ) -> None:
         check_address(address)
-        if max_retries < 0:
-            raise ValueError(f"max_retries must be >= 0, got {max_retries}")
+        if isinstance(max_attempts, bool) or not isinstance(max_attempts, int) or max_attempts < 1:
+            raise ValueError(f"max_attempts must be an integer >= 1, got {max_attempts!r}")
         if not num_cpus > 0:
             raise ValueError(f"num_cpus per task must be > 0, got {num_cpus}")
         self.address = address
-        self.max_retries = int(max_retries)
+        self.max_attempts = max_attempts
         self.num_cpus = num_cpus
         self.cwd = cwd
-
-    def imap(self, fn: Callable, items: list) -> Iterator:
-        for _item, value in self.imap_items(fn, items):
-            yield value
 
     def imap_items(
         self, fn: Callable, items: list, return_errors: bool = False
     ) -> Iterator[tuple[object, object]]:
-        """``(item, fn(item))`` pairs as they complete.
-
-        A task that failed on every attempt raises its error here, or, with ``return_errors``,
-        comes out as ``(item, error)`` (a ``ray.exceptions.RayError``) and the others go on.
-        """
+        if not items:
+            return
         ray = connect(self.address)
         if self.cwd is not None:
             fn = in_directory(fn, self.cwd)
         task = ray.remote(fn).options(
-            num_cpus=self.num_cpus, max_retries=self.max_retries, retry_exceptions=True
+            num_cpus=self.num_cpus, max_retries=self.max_attempts - 1, retry_exceptions=True
         )
         pending = {task.remote(item): item for item in items}
         try:
@@ -153,7 +150,7 @@ class RayTasks:
                     except ray.exceptions.RayError as err:
                         if not return_errors:
                             raise
-                        value = err
+                        value = failure(item, err)
                     yield item, value
         finally:
             for ref in pending:  # an error or an abandoned iterator: stop the rest
