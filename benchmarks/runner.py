@@ -209,7 +209,7 @@ def make_executor(workers: int, ray: str | None = None) -> Executor:
         return RayExecutor(ray, num_cpus=1, cwd=os.getcwd())
     if workers == 1:
         return SerialExecutor()
-    return ProcessPool(workers, preload=("benchmarks.runner",))  # numpy, scipy, hfv_gym: no torch
+    return ProcessPool(workers)
 
 
 # -- the results store -----------------------------------------------------------------------

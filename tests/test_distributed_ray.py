@@ -20,10 +20,10 @@ from agents.sweep.driver import run_sweep  # noqa: E402
 from agents.sweep.jobs import is_done  # noqa: E402
 from agents.sweep.records import ATTEMPTS_LOG, JOB_LOG  # noqa: E402
 from benchmarks.runner import ResultStore, make_executor, make_units, run_unit, run_units  # noqa: E402
-from hfv_gym.util.executors import SerialExecutor  # noqa: E402
-from hfv_gym.util.ray_tasks import RayExecutor, check_address, connect, shutdown  # noqa: E402
 from benchmarks.suite import Suite, SuiteScenario  # noqa: E402
 from hfv_gym.scenarios import SCENARIOS  # noqa: E402
+from hfv_gym.util.executors import SerialExecutor  # noqa: E402
+from hfv_gym.util.ray_tasks import RayExecutor, check_address, connect, shutdown  # noqa: E402
 
 pytestmark = pytest.mark.slow
 

@@ -5,12 +5,13 @@ MB and a core) waiting for work that never comes. :func:`end_with` makes a worke
 owner does, two ways:
 
 - Linux's parent-death signal (``prctl(PR_SET_PDEATHSIG, SIGKILL)``): the kernel kills the worker
-  when its parent exits. It covers direct children only, and a worker of a fork server has the
-  fork server as parent;
+  when the thread that started it exits. It covers direct children only, and it is the one way
+  that also stops a worker busy in compiled code that holds the GIL;
 - a watchdog thread that waits on the owner's pid file descriptor (or polls the pid where there
-  is none) and ends the worker when the owner is gone, whoever its parent is.
+  is none) and ends the worker when the owner is gone, whoever its parent is (elsewhere than
+  Linux, or for a grandchild), once the worker's Python code gets the GIL back.
 
-A fork server and multiprocessing's resource tracker end by themselves once the workers are gone.
+multiprocessing's resource tracker ends by itself once the workers are gone.
 """
 
 from __future__ import annotations

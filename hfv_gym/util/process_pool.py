@@ -14,28 +14,29 @@ from hfv_gym.util.lifetime import end_with
 class ProcessPool(Executor):
     """Runs items on ``workers`` local processes; yields results as they complete; one attempt.
 
-    Workers come from a fork server, not from forking this process: a process that has loaded
-    torch deadlocks its forked children in torch's thread pool, and a forked child would also
-    inherit the caller's signal handlers. The fork server imports the ``preload`` modules once,
-    so the workers start with them loaded. Each worker ends when this process ends
-    (:func:`hfv_gym.util.lifetime.end_with`); on an error or an abandoned iterator the workers
-    are killed at once rather than left to finish items nobody will read.
+    Workers are fresh interpreters (``spawn``), children of this process. Not forked from it: a
+    process that has loaded torch deadlocks its forked children in torch's thread pool, and a
+    forked child would inherit the caller's signal handlers. Not from a fork server either: its
+    workers are the fork server's children, and a worker busy in compiled code (numba holds the
+    GIL) can only be stopped by the kernel's parent-death signal, which needs this process as
+    the parent. So each worker ends when this process ends, however it ends
+    (:func:`hfv_gym.util.lifetime.end_with`); call ``imap`` from a thread that lives as long as
+    the run (the signal follows the thread that started the worker). On an error or an
+    abandoned iterator the workers are killed at once rather than left to finish items nobody
+    will read.
     """
 
-    def __init__(self, workers: int, preload: tuple[str, ...] = ()) -> None:
+    def __init__(self, workers: int) -> None:
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
         self.workers = workers
-        self.preload = tuple(preload)
 
     def imap_items(
         self, fn: Callable, items: list, return_errors: bool = False
     ) -> Iterator[tuple[object, object]]:
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(list(self.preload))
         pool = ProcessPoolExecutor(
             max_workers=self.workers,
-            mp_context=context,
+            mp_context=multiprocessing.get_context("spawn"),
             initializer=end_with,
             initargs=(os.getpid(),),
         )
