@@ -12,16 +12,16 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 
 
-def commit() -> str:
-    """``git rev-parse HEAD``, plus ``-dirty`` if a tracked file differs from it; "unknown" without
-    git or outside a repository."""
+def commit(repo: Path = REPO) -> str:
+    """``git rev-parse HEAD`` of ``repo`` (this project's checkout by default), plus ``-dirty`` if
+    a tracked file differs from it; "unknown" without git or outside a repository."""
     try:
         head = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True
+            ["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=REPO,
+            cwd=repo,
             capture_output=True,
             text=True,
             check=True,
