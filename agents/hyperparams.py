@@ -2,20 +2,22 @@
 
 A file ``agents/zoo/<algo>.yml`` holds ``{ENV_ID: {...}}`` exactly as rl-zoo3's
 ``hyperparams/<algo>.yml`` does, so the same file drives ``hfv-train`` and
-``python -m rl_zoo3.train --conf-file``. The keys that are not algorithm arguments (``n_envs``,
-``n_timesteps``, ``policy``, ``normalize``, ``noise_type``, ``noise_std``) are split off here;
-strings that rl-zoo3 evaluates (``policy_kwargs``, ``normalize``, ``lin_<x>`` schedules) are
-evaluated the same way, with only ``dict`` and ``torch.nn`` in scope.
+``python -m rl_zoo3.train --conf-file``. rl-zoo3 itself turns an entry into arguments
+(``ExperimentManager._preprocess_hyperparams``: schedules such as ``lin_<x>``, ``train_freq``,
+``normalize``, ``policy_kwargs`` strings) and builds the action noise, so both read a file the
+same way. What this module adds: errors that name the file, and the split into what the run
+needs (``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, the noise) and what the algorithm's
+constructor takes. rl-zoo3 features ``hfv-train`` does not use (wrappers, callbacks, frame
+stacking) are refused rather than ignored.
 """
 
 from __future__ import annotations
 
-import ast
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
-import numpy as np
 import yaml
 
 from hfv_gym import ENV_ID
@@ -23,6 +25,12 @@ from hfv_gym import ENV_ID
 ZOO_DIR = Path(__file__).parent / "zoo"
 #: Keys of a zoo entry that configure the run, not the algorithm's constructor.
 RUN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std")
+#: Keys rl-zoo3 reads as schedules: a number, or "lin_<x>" (linear from x to 0 over training).
+SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf", "delta_std")
+#: rl-zoo3 keys that hfv-train does not apply (its environments are built by agents.envs).
+UNSUPPORTED_KEYS = (
+    "env_wrapper", "vec_env_wrapper", "callback", "frame_stack", "env_kwargs", "monitor_kwargs"
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -56,21 +64,33 @@ def load_hyperparams(path: str | Path, env_id: str = ENV_ID) -> Hyperparams:
         keys = sorted(content) if isinstance(content, dict) else []
         raise ValueError(f"{str(path)!r} has no entry for {env_id!r}; its keys: {keys}")
     raw = dict(content[env_id])
-    kwargs = {k: v for k, v in raw.items() if k not in RUN_KEYS}
-    if isinstance(kwargs.get("policy_kwargs"), str):
-        kwargs["policy_kwargs"] = _eval_policy_kwargs(kwargs["policy_kwargs"])
-    for key in ("learning_rate", "clip_range"):
-        if isinstance(kwargs.get(key), str):
-            kwargs[key] = _schedule(key, kwargs[key])
-    if isinstance(kwargs.get("train_freq"), list):
-        kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    unused = sorted(set(raw) & set(UNSUPPORTED_KEYS))
+    if unused:
+        raise ValueError(f"{str(path)!r}: hfv-train does not support the rl-zoo3 key(s) {unused}")
+    if "n_timesteps" not in raw:
+        raise ValueError(f"{str(path)!r}: the entry for {env_id!r} does not say n_timesteps")
+    for key in SCHEDULE_KEYS:  # rl-zoo3 would read any "<word>_<x>" as linear
+        if isinstance(raw.get(key), str) and not raw[key].startswith("lin_"):
+            raise ValueError(
+                f"{str(path)!r}: {key} {raw[key]!r}: only numbers and 'lin_<x>' schedules exist"
+            )
+    noise = None
     if "noise_type" in raw:
-        kwargs["action_noise"] = _noise_spec(raw["noise_type"], raw.get("noise_std", 0.1))
+        noise = _noise_spec(raw["noise_type"], raw.get("noise_std", 0.1))
+    manager = _zoo_manager(env_id)
+    entry = {k: v for k, v in raw.items() if k not in ("noise_type", "noise_std")}
+    try:
+        kwargs, *_wrappers_and_callbacks = manager._preprocess_hyperparams(entry)
+    except ValueError as err:
+        raise ValueError(f"{str(path)!r}: {err}") from err
+    policy = kwargs.pop("policy", "MlpPolicy")
+    if noise is not None:
+        kwargs["action_noise"] = noise
     return Hyperparams(
-        n_envs=int(raw.get("n_envs", 1)),
-        n_timesteps=int(float(raw.get("n_timesteps", 1e6))),
-        policy=str(raw.get("policy", "MlpPolicy")),
-        normalize=_normalize_kwargs(raw.get("normalize", False)),
+        n_envs=int(manager.n_envs),
+        n_timesteps=int(manager.n_timesteps),
+        policy=policy,
+        normalize=dict(manager.normalize_kwargs) if manager.normalize else None,
         algo_kwargs=kwargs,
         source=str(path),
         raw=raw,
@@ -78,50 +98,28 @@ def load_hyperparams(path: str | Path, env_id: str = ENV_ID) -> Hyperparams:
 
 
 def make_action_noise(spec: tuple[str, float] | None, n_actions: int = 1):
-    """The action-noise object of ``("normal", std)``; rl-zoo3's ``noise_type``/``noise_std``."""
+    """rl-zoo3's action-noise object of ``(noise_type, noise_std)`` for ``n_actions`` actions."""
     if spec is None:
         return None
-    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+    from gymnasium import spaces
 
     kind, std = spec
-    cls = NormalActionNoise if kind == "normal" else OrnsteinUhlenbeckActionNoise
-    return cls(mean=np.zeros(n_actions), sigma=std * np.ones(n_actions))
+    actions = SimpleNamespace(action_space=spaces.Box(-1.0, 1.0, shape=(n_actions,)))
+    manager = _zoo_manager(ENV_ID)
+    noise = {"noise_type": kind, "noise_std": std}
+    return manager._preprocess_action_noise(noise, {}, actions)["action_noise"]
+
+
+def _zoo_manager(env_id: str):
+    """An rl-zoo3 experiment that only preprocesses hyperparameters (it trains nothing)."""
+    import argparse
+
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    return ExperimentManager(argparse.Namespace(), "ppo", env_id, log_folder="", verbose=0)
 
 
 def _noise_spec(kind: str, std: float) -> tuple[str, float]:
     if kind not in ("normal", "ornstein-uhlenbeck"):
         raise ValueError(f"noise_type must be 'normal' or 'ornstein-uhlenbeck', got {kind!r}")
     return (kind, float(std))
-
-
-def _normalize_kwargs(value) -> dict[str, Any] | None:
-    if isinstance(value, str):
-        value = ast.literal_eval(value)
-    if value is True:
-        return {"norm_obs": True, "norm_reward": True}
-    if value is False or value is None:
-        return None
-    if isinstance(value, dict):
-        return dict(value)
-    raise ValueError(f"normalize must be a bool or a dict of VecNormalize arguments, got {value!r}")
-
-
-def _eval_policy_kwargs(text: str) -> dict[str, Any]:
-    import torch.nn as nn
-
-    value = eval(text, {"__builtins__": {}}, {"dict": dict, "nn": nn})  # rl-zoo3 does the same
-    if not isinstance(value, dict):
-        raise ValueError(f"policy_kwargs must evaluate to a dict, got {text!r}")
-    return value
-
-
-def _schedule(key: str, text: str):
-    """rl-zoo3's ``lin_<x>``: linear decay from ``x`` to 0 over training."""
-    if not text.startswith("lin_"):
-        raise ValueError(f"{key} {text!r}: only numbers and 'lin_<x>' schedules are understood")
-    start = float(text[4:])
-
-    def linear(progress_remaining: float) -> float:
-        return progress_remaining * start
-
-    return linear
