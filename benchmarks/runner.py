@@ -202,8 +202,11 @@ def make_executor(workers: int, ray: str | None = None) -> Executor:
     """Where units run: Ray tasks at ``ray`` if given, else ``workers`` local processes.
 
     On Ray each unit asks for one CPU and runs from the driver's working directory where that
-    exists on the node (a relative agent path means the same there); results travel back and
-    only the driver writes the results folder, so it need not be on shared storage.
+    exists on the node. Results travel back (a :class:`UnitResult` is small) and only the driver
+    writes the results folder, so it need not be on shared storage; :func:`run_unit` is pure, so
+    a retried unit gives the same rows and the tables equal a serial run's. A shipped agent
+    given by name is loaded from the worker's own install; one given by path must exist at that
+    path on every node.
     """
     if ray is not None:
         return RayExecutor(ray, num_cpus=1, cwd=os.getcwd())

@@ -40,6 +40,8 @@ def unpack(archive: bytes, run_dir: Path) -> None:
 
 
 def write_probe(runs_dir: Path) -> Path:
+    """A new file in the driver's ``runs_dir``: a job that does not see it runs on a node without
+    shared storage, and sends its run back (:func:`pack`)."""
     runs_dir.mkdir(parents=True, exist_ok=True)
     probe = runs_dir / f".sweep-probe-{os.getpid()}-{os.urandom(4).hex()}"
     probe.write_text("a worker that sees this file shares the driver's runs folder\n")

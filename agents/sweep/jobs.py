@@ -17,6 +17,7 @@ from agents.sweep.records import DONE_MARKER, jsonable, read_json
 from agents.sweep.spec import SweepSpec, per_algo
 from hfv_gym import ENV_ID
 
+#: The zoo file of a job whose hyperparameters the sweep sets, in its run directory.
 HYPERPARAMS_FILE = "sweep_hyperparams.yml"
 
 
@@ -118,6 +119,7 @@ def _zoo_entry(path: Path) -> dict:
     return dict(yaml.safe_load(Path(path).read_text())[ENV_ID])
 
 
+#: Constructor arguments that train() sets itself.
 TRAIN_OWNED = ("self", "env", "seed", "verbose", "device", "tensorboard_log", "_init_setup_model")
 
 
@@ -138,6 +140,7 @@ def _check_same_hyperparams(job: Job) -> None:
 
 
 def hyperparams_file_content(job: Job) -> dict:
+    """The zoo file a job with swept or fixed hyperparameters trains from."""
     return {ENV_ID: job.hyperparams}
 
 
@@ -160,6 +163,7 @@ def is_done(job: Job) -> bool:
 
 
 def done_record(job: Job) -> dict:
+    """What the sweep's record says of a job done before: its marker, or its run's metadata."""
     marker = read_json(job.run_dir / DONE_MARKER)
     if marker is not None:
         return {k: v for k, v in marker.items() if k != "job"}
