@@ -164,6 +164,7 @@ with ResultStore(sys.argv[1]).lock():
 """
 
 
+@pytest.mark.slow
 def test_a_held_lock_refuses_a_second_run_and_a_dead_holders_lock_file_blocks_nobody(tmp_path):
     import signal
     import subprocess
@@ -208,6 +209,7 @@ def _contend(root, barrier, trials, held):
             barrier.wait()
 
 
+@pytest.mark.slow
 def test_two_processes_racing_for_the_lock_never_both_hold_it(tmp_path):
     import multiprocessing
 
