@@ -22,9 +22,6 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
-
-from benchmarks import report
 from benchmarks.policies import check_names, make_policy, valid_names
 from benchmarks.runner import ResultStore, make_executor, make_units, run_units
 from benchmarks.suite import SWEEPS, get_suite
@@ -32,6 +29,9 @@ from hfv_gym.backend import resolve as resolve_backend
 from hfv_gym.core import design_model, make_config
 from hfv_gym.util.atomic import atomic_write
 from hfv_gym.util.provenance import commit
+
+# pandas and the report (scipy.stats) are imported by the commands that use them: a spawned
+# worker of `hfv-bench run` imports this module first, and ends with a killed run once it has.
 
 DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
 VERSIONED = (
@@ -69,6 +69,10 @@ def _terminate_as_interrupt(signum, frame):
 
 
 def cmd_run(args) -> int:
+    import pandas as pd
+
+    from benchmarks import report
+
     # a plain `kill` then stops the workers too, and the next run resumes (benchmarks.runner)
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     suite = get_suite("quick" if args.quick else args.suite)
@@ -162,6 +166,8 @@ def cmd_run(args) -> int:
 
 
 def print_headline(out: Path, summary, paired) -> None:
+    from benchmarks import report
+
     meta = json.loads((out / "metadata.json").read_text())
     print(f"\ncommit {meta['commit']}; suite {meta['suite']}; command `{meta['command']}`\n")
     print(report.headline_table(summary, paired))
@@ -170,6 +176,8 @@ def print_headline(out: Path, summary, paired) -> None:
 
 
 def cmd_report(args) -> int:
+    from benchmarks import report
+
     out = Path(args.folder or args.out or "results/quick")
     drawn_by = " ".join(["hfv-bench"] + (args.argv_list or sys.argv[1:]))
     tables = report.render(out, lambda m: print(m, file=sys.stderr), drawn_by, commit())
