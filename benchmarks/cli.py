@@ -2,7 +2,7 @@
 
 hfv-bench run --quick                      # every classical controller and shipped agent
 hfv-bench run --policies ndi-hybrid,repaired-hybrid-ndi --workers 2 --out results/mine
-hfv-bench run --ray local                  # the same units as Ray tasks (issue 7)
+hfv-bench run --ray local                  # the same units as Ray tasks
 hfv-bench perf --json perf.json            # the speed figures of every layer, one run
 hfv-bench report results/quick             # re-render report.md and figures, no re-run
 """
@@ -22,14 +22,15 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
-
-from agents import provenance
-from benchmarks import report
 from benchmarks.policies import check_names, make_policy, valid_names
-from benchmarks.runner import ResultStore, atomic_write_bytes, make_executor, make_units, run_units
+from benchmarks.runner import ResultStore, make_executor, make_units, run_units
 from benchmarks.suite import SWEEPS, get_suite
 from hfv_gym.core import design_model, make_config
+from hfv_gym.util.atomic import atomic_write
+from hfv_gym.util.provenance import commit
+
+# pandas and the report (scipy.stats) are imported by the commands that use them: a spawned
+# worker of `hfv-bench run` imports this module first, and ends with a killed run once it has.
 
 DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
 VERSIONED = (
@@ -46,9 +47,6 @@ VERSIONED = (
     "pyarrow",
     "matplotlib",
 )
-
-
-commit = provenance.commit  # one definition: agents.provenance
 
 
 def versions() -> dict[str, str]:
@@ -70,6 +68,10 @@ def _terminate_as_interrupt(signum, frame):
 
 
 def cmd_run(args) -> int:
+    import pandas as pd
+
+    from benchmarks import report
+
     # a plain `kill` then stops the workers too, and the next run resumes (benchmarks.runner)
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     suite = get_suite("quick" if args.quick else args.suite)
@@ -94,12 +96,7 @@ def cmd_run(args) -> int:
     reused = sum(store.check(u) == "ok" for u in units)
     tic = time.perf_counter()
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-    if args.ray:  # issue 7: the same units as Ray tasks (benchmarks.ray_executor)
-        from benchmarks.ray_executor import make_executor as ray_executor
-
-        executor = ray_executor(args.workers, args.ray)
-    else:
-        executor = make_executor(args.workers)
+    executor = make_executor(args.workers, ray=args.ray)
     results = run_units(
         units,
         store,
@@ -158,7 +155,7 @@ def cmd_run(args) -> int:
         },
         "platform": platform.platform(),
     }
-    atomic_write_bytes(out / "metadata.json", json.dumps(meta, indent=1).encode())
+    atomic_write(out / "metadata.json", json.dumps(meta, indent=1).encode())
     print_headline(out, *report.render(out, log=lambda m: print(m, file=sys.stderr)))
     print(
         f"\n{len(units)} units, {meta['env_steps']} env steps, wall {wall:.1f} s; "
@@ -168,6 +165,8 @@ def cmd_run(args) -> int:
 
 
 def print_headline(out: Path, summary, paired) -> None:
+    from benchmarks import report
+
     meta = json.loads((out / "metadata.json").read_text())
     print(f"\ncommit {meta['commit']}; suite {meta['suite']}; command `{meta['command']}`\n")
     print(report.headline_table(summary, paired))
@@ -176,6 +175,8 @@ def print_headline(out: Path, summary, paired) -> None:
 
 
 def cmd_report(args) -> int:
+    from benchmarks import report
+
     out = Path(args.folder or args.out or "results/quick")
     drawn_by = " ".join(["hfv-bench"] + (args.argv_list or sys.argv[1:]))
     tables = report.render(out, lambda m: print(m, file=sys.stderr), drawn_by, commit())
@@ -225,7 +226,7 @@ def cmd_perf(args) -> int:
             "failed": failed,
             "records": records,
         }
-        atomic_write_bytes(Path(args.json), json.dumps(payload, indent=1).encode())
+        atomic_write(Path(args.json), json.dumps(payload, indent=1).encode())
         print(f"wrote {args.json}", file=sys.stderr)
     return 1 if failed else 0
 
@@ -245,7 +246,7 @@ def cmd_cost(args) -> int:
     if args.json:
         payload = {"commit": commit(), "command": " ".join(["hfv-bench"] + sys.argv[1:]),
                    "versions": versions(), "records": records}  # fmt: skip
-        atomic_write_bytes(Path(args.json), json.dumps(payload, indent=1).encode())
+        atomic_write(Path(args.json), json.dumps(payload, indent=1).encode())
         print(f"wrote {args.json}", file=sys.stderr)
     return 0
 
