@@ -2,16 +2,20 @@
 
 The benchmark (``benchmarks.rollout``) is the reference evaluator; ``agents`` sits below it in
 the layers and cannot import it, so this is the same loop reduced to what training needs: one
-native vector env with one sub-environment per seed, deterministic actions, and the theta IAE
-``sum_k |theta_k - theta_c,k| dt`` over the rows where the episode is alive (row 0 included, the
-row of a termination included, as in ``benchmarks.rollout``).
+native vector env with one sub-environment per seed and deterministic actions. It keeps each
+episode's alive rows (row 0 included, the row of a termination included, as in
+``benchmarks.rollout``) and scores theta on them with :func:`hfv_gym.metrics.tracking_iae`, the
+benchmark's own definition, so the numbers here are the benchmark's.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from hfv_gym.metrics import tracking_iae
 from hfv_gym.vector_env import HFVVectorEnv
+
+THETA = 2  # index of theta in the state and reference vectors
 
 
 def evaluate(policy, scenario: str, seeds, env_kwargs: dict | None = None) -> dict:
@@ -20,10 +24,11 @@ def evaluate(policy, scenario: str, seeds, env_kwargs: dict | None = None) -> di
     if not seeds:
         raise ValueError("seeds must be a non-empty list of integers")
     venv = HFVVectorEnv(num_envs=len(seeds), scenario=scenario, **(env_kwargs or {}))
-    dt = venv.config.dt
     obs, info = venv.reset(seed=seeds)
     N = len(seeds)
-    iae = np.abs(info["state"][:, 2] - info["reference"][:, 2]) * dt
+    theta = [info["state"][:, THETA].copy()]
+    theta_c = [info["reference"][:, THETA].copy()]
+    n_rows = np.ones(N, dtype=int)  # alive rows recorded per episode
     returns = np.zeros(N)
     done = np.zeros(N, dtype=bool)
     terminated_any = np.zeros(N, dtype=bool)
@@ -38,11 +43,21 @@ def evaluate(policy, scenario: str, seeds, env_kwargs: dict | None = None) -> di
         )
         alive = ~done
         returns += np.where(alive, reward, 0.0)
-        iae += np.where(alive, np.abs(info["state"][:, 2] - info["reference"][:, 2]) * dt, 0.0)
+        theta.append(info["state"][:, THETA].copy())
+        theta_c.append(info["reference"][:, THETA].copy())
+        n_rows += alive
         terminated_any |= terminated & alive
         done |= terminated | truncated
         if done.all():
             break
+    theta, theta_c = np.stack(theta), np.stack(theta_c)
+    t = np.arange(len(theta)) * venv.config.dt
+    iae = np.array(
+        [
+            tracking_iae(t[:n], theta[:n, i], theta_c[:n, i], bool(terminated_any[i]))
+            for i, n in enumerate(n_rows)
+        ]
+    )
     return {
         "scenario": scenario,
         "seeds": [seeds[0], seeds[-1]],

@@ -1,11 +1,13 @@
-"""The shipped agents as Markdown tables: ``python -m agents.report [--compare N]``.
+"""The shipped agents as Markdown tables: ``python -m agents.report [--compare N] [--reevaluate]``.
 
 The first table comes from each agent's ``metadata.json`` (how it was made, its held-out
 evaluation) and ``eval_curve.csv`` (when its best model was found). ``--compare N`` adds a
 paired comparison with the repaired hybrid NDI on ``pitch-hybrid`` seeds 0..N-1, the
-benchmark's seeds: per-seed differences of theta IAE, their median and a 95 % bootstrap
-interval of that median (the benchmark, ``hfv-bench run``, is the reference for the full set of
-metrics; this is the quick check of issue 5's quality aim).
+benchmark's seeds: per-seed differences of theta IAE, their median with a 95 % percentile
+bootstrap interval, rliable's unpaired probability of improvement and the paired win rate
+(:func:`hfv_gym.stats.paired_difference`; the benchmark, ``hfv-bench run``, is the reference for
+the full set of metrics). ``--reevaluate`` re-runs each shipped model on its held-out seeds and
+writes the numbers into its ``metadata.json``, naming this command there.
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ import json
 import numpy as np
 
 from agents.registry import TRAINED_DIR, design_model, list_agents, load_agent
+from hfv_gym.stats import paired_difference
+
+REEVALUATE_COMMAND = "python -m agents.report --reevaluate"
 
 COLUMNS = (
     "agent",
@@ -72,24 +77,51 @@ def compare(n_seeds: int, reference: str = "repaired-hybrid-ndi", scenario: str 
     ref = np.array(
         evaluate(make_controller(reference, design_model()), scenario, seeds)["theta_iae"]
     )
-    rng = np.random.default_rng(0)
-    out = [(reference, f"{np.median(ref):.5f}", "1.000", "-", "-")]
+    out = [(reference, f"{np.median(ref):.5f}", "1.000", "-", "-", "-", "-")]
     for name in list_agents():
         result = evaluate(load_agent(name), scenario, seeds)
         iae = np.array(result["theta_iae"])
-        d = iae - ref
-        boot = np.median(d[rng.integers(0, len(d), (4000, len(d)))], axis=1)
-        lo, hi = np.percentile(boot, [2.5, 97.5])
+        d = paired_difference(iae, ref)
         out.append(
             (
                 name,
                 f"{np.median(iae):.5f}",
                 f"{np.median(iae) / np.median(ref):.3f}",
-                f"{np.median(d):+.5f} [{lo:+.5f}, {hi:+.5f}]",
-                f"{result['n_terminated']}/{len(d)}",
+                f"{d['median']:+.5f} [{d['median_lo']:+.5f}, {d['median_hi']:+.5f}]",
+                f"{d['p_improvement']:.2f}",
+                f"{d['win_rate']:.2f}",
+                f"{result['n_terminated']}/{len(iae)}",
             )
         )
     return out
+
+
+def reevaluate(name: str) -> dict:
+    """Re-run shipped agent ``name`` on its held-out seeds; write the result into its metadata.
+
+    The shipped model is the one ``final_evaluation[shipped_model]`` describes, so that record is
+    replaced too; the other one (a model that was not shipped) cannot be re-run and is marked so.
+    """
+    from agents.evaluate import evaluate
+
+    path = TRAINED_DIR / name / "metadata.json"
+    meta = json.loads(path.read_text())
+    held = meta["heldout_evaluation"]
+    first, last = held["seeds"]
+    result = evaluate(load_agent(name), held["scenario"], range(first, last + 1))
+    result["evaluated_by"] = REEVALUATE_COMMAND
+    meta["heldout_evaluation"] = {k: v for k, v in result.items() if k != "theta_iae"}
+    shipped = meta.get("shipped_model", "best")
+    for which, record in meta.get("final_evaluation", {}).items():
+        if which == shipped:
+            meta["final_evaluation"][which] = result
+        elif "evaluated_by" not in record:
+            record["evaluated_by"] = (
+                "training (agents.evaluate of its commit; this model was not shipped, so it "
+                f"is not re-run by {REEVALUATE_COMMAND})"
+            )
+    path.write_text(json.dumps(meta, indent=2))
+    return result
 
 
 def table(columns, body) -> str:
@@ -108,12 +140,21 @@ def main(argv: list[str] | None = None) -> int:
         metavar="N",
         help="add the paired comparison with the repaired hybrid NDI on seeds 0..N-1",
     )
+    parser.add_argument(
+        "--reevaluate",
+        action="store_true",
+        help="re-run every shipped agent on its held-out seeds and update its metadata.json",
+    )
     args = parser.parse_args(argv)
-    print(table(COLUMNS, rows()))
-    if args.compare:
+    if args.compare or args.reevaluate:
         import torch
 
         torch.set_num_threads(1)
+    if args.reevaluate:
+        for name in list_agents():
+            reevaluate(name)
+    print(table(COLUMNS, rows()))
+    if args.compare:
         print()
         print(
             table(
@@ -122,6 +163,8 @@ def main(argv: list[str] | None = None) -> int:
                     "median theta IAE",
                     "ratio to NDI",
                     "paired median difference [95 % CI]",
+                    "P(improvement), unpaired (rliable)",
+                    "paired win rate",
                     "terminated",
                 ),
                 compare(args.compare),

@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from benchmarks.metrics import CHANNELS, DEG  # noqa: E402
+from hfv_gym.metrics import CHANNELS, DEG  # noqa: E402
 
 UNITS = {"alpha": "deg", "q": "deg/s", "theta": "deg"}
 _COLORS = plt.get_cmap("tab10").colors

@@ -1,215 +1,22 @@
-"""Per-episode metrics as pure functions of sampled signals, and the tidy rows of a trajectory.
+"""The tidy metric rows of a recorded trajectory, scored by :mod:`hfv_gym.metrics`.
 
-Signals are 1-D arrays sampled at times ``t`` (s). Tracking metrics are per channel (``alpha``,
-``q``, ``theta``; SI units: rad, rad/s), control metrics on the ``elevator`` channel (rad), and the
-episode outcome on the ``episode`` channel.
-
-Step metrics are measured on a *step segment*: from a change of the channel's reference (from
-``r0`` to ``r1``) to the next change or the end of the episode. At ``t = 0`` the previous
-reference is trim (0), so the paper's scenarios, which command their step at ``t = 0`` from
-``x0 = 0``, have one segment covering the whole episode. A change smaller than ``MIN_STEP``
-(0.1 deg) is not a step: step metrics relative to it would be meaningless. A channel whose
-reference never steps (``q_c = 0`` in the paper's task) has no step metrics (NaN), only integral
-ones. When an episode has several segments (``heldout``), the step metrics are those of its
-largest step (the first of equal ones): a band of 2 % of a small step is narrower than the jitter
-sensor noise causes, so the smaller steps would measure noise rather than the transient. IAE and
-ITAE cover every segment.
-
-Conventions (stated once, used everywhere):
-
-- settling time: time from the step until the response stays inside a band of ``2 %`` (also
-  ``5 %``) of the step size ``|r1 - r0|`` around ``r1`` (python-control ``step_info``'s
-  ``SettlingTimeThreshold``); ``inf`` if it has not settled by the end of the segment.
-- rise time: from first reaching 10 % to first reaching 90 % of the way from ``r0`` to ``r1``
-  (``step_info``'s ``RiseTimeLimits``); ``inf`` if 90 % is never reached.
-- overshoot: largest excursion past ``r1`` in the step's direction, percent of the step size.
-- steady-state error: mean ``|y - r1|`` over the last ``E_SS_WINDOW`` = 2 s of the segment (the
-  whole segment if shorter).
-- IAE ``int |e| dt`` and ITAE ``int tau |e| dt`` (``tau``: time since the channel's last
-  reference change, so a step at ``t = 0`` gives the textbook ITAE), trapezoidal rule.
-- control effort: ``int delta_e^2 dt`` (rad^2 s), the deflection measured from trim, held over
-  each step (exact for the zero-order hold).
-- control total variation: ``sum |delta_e[k+1] - delta_e[k]|`` (rad): chattering.
-- peak deflection ``max |delta_e|`` (rad); time in saturation: time with ``|delta_e|`` at the
-  position limit (within 0.1 %), s.
-- loss of control: 1 if the episode terminated (``|alpha|`` or ``|theta|`` past its limit), else 0;
-  its mean over seeds is the loss-of-control rate.
-
-An episode that lost control scores ``inf`` on every lower-is-better cost (settling, rise,
-overshoot, steady-state error, IAE, ITAE, effort, total variation, time in saturation), as the
-paper's Table 4 writes a divergent scheme's error as infinite: a truncated integral would reward
-crashing early. Its peak deflection and return are what was recorded.
+Each episode of a :class:`~benchmarks.rollout.Trajectory` gives ``(channel, metric, value)``
+rows: the tracking metrics of every tracked channel, the control metrics of the elevator and the
+episode's outcome. The definitions, units and the loss-of-control rule are those of
+:mod:`hfv_gym.metrics`.
 """
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
-CHANNELS = ("alpha", "q", "theta")
-DEG = math.pi / 180.0
-MIN_STEP = 0.1 * DEG  # smallest reference change treated as a step, rad (or rad/s)
-E_SS_WINDOW = 2.0  # s
-SETTLING_BANDS = (0.02, 0.05)
-RISE_LIMITS = (0.1, 0.9)
-SATURATION_TOLERANCE = 1e-3  # relative to the position limit
-
-#: metric -> (channel kind, unit, description); the tidy table's vocabulary.
-METRICS: dict[str, tuple[str, str, str]] = {
-    "settling_time_2pct": ("state", "s", "settling time, 2 % band of the step size"),
-    "settling_time_5pct": ("state", "s", "settling time, 5 % band of the step size"),
-    "rise_time": ("state", "s", "rise time, 10-90 % of the step"),
-    "overshoot": ("state", "%", "overshoot, percent of the step size"),
-    "steady_state_error": ("state", "SI", "mean |e| over the last 2 s of the step segment"),
-    "iae": ("state", "SI s", "integral of |e|"),
-    "itae": ("state", "SI s^2", "integral of (time since reference change) |e|"),
-    "control_effort": ("elevator", "rad^2 s", "integral of delta_e^2"),
-    "control_tv": ("elevator", "rad", "total variation of delta_e (chattering)"),
-    "peak_deflection": ("elevator", "rad", "max |delta_e|"),
-    "saturation_time": ("elevator", "s", "time at the elevator position limit"),
-    "loss_of_control": ("episode", "1", "1 if the episode terminated (loss of control)"),
-    "return": ("episode", "1", "sum of rewards (higher is better)"),
-}
-STEP_METRICS = (
-    "settling_time_2pct",
-    "settling_time_5pct",
-    "rise_time",
-    "overshoot",
-    "steady_state_error",
+from hfv_gym.metrics import (
+    CHANNELS,
+    channel_metrics,
+    control_effort,
+    lost_control_cost,
+    peak_deflection,
+    saturation_time,
+    total_variation,
 )
-#: Metrics where higher is better; every other metric is a cost.
-HIGHER_IS_BETTER = frozenset({"return"})
-
-
-# -- step metrics on one segment -------------------------------------------------------------
-
-
-def settling_time(t: np.ndarray, y: np.ndarray, r0: float, r1: float, band: float = 0.02) -> float:
-    """Time after ``t[0]`` from which ``|y - r1| < band |r1 - r0|`` holds to the end, s.
-
-    The sample convention is ``control.step_info``'s: the first sample after the last one outside
-    the band. ``inf`` if the last sample is outside; NaN for a zero step.
-    """
-    size = abs(r1 - r0)
-    if size == 0:
-        return math.nan
-    outside = np.nonzero(np.abs(y - r1) >= band * size)[0]
-    if outside.size == 0:
-        return 0.0
-    k = outside[-1] + 1
-    return math.inf if k >= len(t) else float(t[k] - t[0])
-
-
-def rise_time(t: np.ndarray, y: np.ndarray, r0: float, r1: float, limits=RISE_LIMITS) -> float:
-    """Time from first reaching ``limits[0]`` to first reaching ``limits[1]`` of the step, s."""
-    size = r1 - r0
-    if size == 0:
-        return math.nan
-    progress = (y - r0) / size
-    low = np.nonzero(progress >= limits[0])[0]
-    high = np.nonzero(progress >= limits[1])[0]
-    if high.size == 0:
-        return math.inf
-    return float(t[high[0]] - t[low[0]])
-
-
-def overshoot(y: np.ndarray, r0: float, r1: float) -> float:
-    """Largest excursion of ``y`` past ``r1`` in the step's direction, % of ``|r1 - r0|``."""
-    size = r1 - r0
-    if size == 0:
-        return math.nan
-    excess = np.max(np.sign(size) * (y - r1))
-    return float(max(excess, 0.0) / abs(size) * 100.0)
-
-
-def steady_state_error(
-    t: np.ndarray, y: np.ndarray, r1: float, window: float = E_SS_WINDOW
-) -> float:
-    """Mean ``|y - r1|`` over the last ``window`` seconds of the samples (all if shorter)."""
-    tail = t >= t[-1] - window + 1e-12
-    return float(np.mean(np.abs(y[tail] - r1)))
-
-
-# -- integral and control metrics ------------------------------------------------------------
-
-
-def iae(t: np.ndarray, e: np.ndarray) -> float:
-    """``int |e| dt`` by the trapezoidal rule."""
-    return float(np.trapezoid(np.abs(e), t))
-
-
-def itae(t: np.ndarray, e: np.ndarray, tau: np.ndarray | None = None) -> float:
-    """``int tau |e| dt``, ``tau`` the time since the last reference change (default
-    ``t - t[0]``)."""
-    tau = t - t[0] if tau is None else tau
-    return float(np.trapezoid(tau * np.abs(e), t))
-
-
-def control_effort(u: np.ndarray, dt: float) -> float:
-    """``int u^2 dt`` of a deflection held over each step (``u[k]`` held over step ``k``)."""
-    return float(np.sum(np.square(u)) * dt)
-
-
-def total_variation(u: np.ndarray) -> float:
-    """``sum |u[k+1] - u[k]|``."""
-    return float(np.sum(np.abs(np.diff(u)))) if len(u) > 1 else 0.0
-
-
-def peak_deflection(u: np.ndarray) -> float:
-    return float(np.max(np.abs(u))) if len(u) else 0.0
-
-
-def saturation_time(
-    u: np.ndarray, limit: float, dt: float, tolerance: float = SATURATION_TOLERANCE
-) -> float:
-    """Time the deflection sits at the position limit (``|u| >= (1 - tolerance) limit``), s."""
-    return float(np.count_nonzero(np.abs(u) >= (1.0 - tolerance) * limit) * dt)
-
-
-# -- segments and whole episodes -------------------------------------------------------------
-
-
-def step_segments(r: np.ndarray, min_step: float = MIN_STEP) -> list[tuple[int, int, float, float]]:
-    """Step segments of a reference signal ``r`` (samples): ``(start, stop, r0, r1)`` rows.
-
-    ``r[start:stop]`` is constant ``r1``; ``r0`` is the value before (trim, 0, at ``start = 0``).
-    Changes smaller than ``min_step`` are not steps (they still end the previous segment).
-    """
-    r = np.asarray(r, dtype=float)
-    previous = np.concatenate([[0.0], r[:-1]])
-    changes = np.nonzero(r != previous)[0].tolist()
-    segments = []
-    for j, start in enumerate(changes):
-        stop = changes[j + 1] if j + 1 < len(changes) else len(r)
-        r0, r1 = float(previous[start]), float(r[start])
-        if abs(r1 - r0) >= min_step:
-            segments.append((start, stop, r0, r1))
-    return segments
-
-
-def time_since_change(t: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """For each sample, the time since ``r`` last changed (since ``t[0]`` before any change)."""
-    previous = np.concatenate([[r[0]], r[:-1]])
-    last = np.maximum.accumulate(np.where(r != previous, np.arange(len(r)), 0))
-    return t - t[last]
-
-
-def channel_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray) -> dict[str, float]:
-    """Tracking metrics of one channel of one (uncut) episode: response ``y``, reference ``r``."""
-    e = y - r
-    out = {"iae": iae(t, e), "itae": itae(t, e, time_since_change(t, r))}
-    segments = step_segments(r)
-    if not segments:
-        return out | {name: math.nan for name in STEP_METRICS}
-    start, stop, r0, r1 = max(segments, key=lambda s: abs(s[3] - s[2]))  # the largest step
-    ts, ys = t[start:stop], y[start:stop]
-    for band in SETTLING_BANDS:
-        out[f"settling_time_{round(band * 100)}pct"] = settling_time(ts, ys, r0, r1, band)
-    out["rise_time"] = rise_time(ts, ys, r0, r1)
-    out["overshoot"] = overshoot(ys, r0, r1)
-    out["steady_state_error"] = steady_state_error(ts, ys, r1)
-    return out
 
 
 def episode_metrics(trajectory, i: int) -> list[tuple[str, str, float]]:
@@ -222,19 +29,15 @@ def episode_metrics(trajectory, i: int) -> list[tuple[str, str, float]]:
     for c, name in enumerate(CHANNELS):
         if not trajectory.tracked[c]:
             continue
-        values = channel_metrics(t, trajectory.state[:n, i, c], trajectory.reference[:n, i, c])
-        for metric, value in values.items():
-            if lost and not math.isnan(value):
-                value = math.inf
-            rows.append((name, metric, value))
+        y, r = trajectory.state[:n, i, c], trajectory.reference[:n, i, c]
+        rows += [(name, metric, value) for metric, value in channel_metrics(t, y, r, lost).items()]
     u = trajectory.elevator[1:n, i]  # deflection held over each recorded step
     control = {
         "control_effort": control_effort(u, trajectory.dt),
         "control_tv": total_variation(trajectory.elevator[:n, i]),
         "saturation_time": saturation_time(u, trajectory.elevator_limit, trajectory.dt),
     }
-    for metric, value in control.items():
-        rows.append(("elevator", metric, math.inf if lost else value))
+    rows += [("elevator", metric, lost_control_cost(v, lost)) for metric, v in control.items()]
     rows.append(("elevator", "peak_deflection", peak_deflection(u)))
     rows.append(("episode", "loss_of_control", float(lost)))
     rows.append(("episode", "return", float(trajectory.reward[: n - 1, i].sum())))

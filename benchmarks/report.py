@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from benchmarks.metrics import DEG, HIGHER_IS_BETTER
 from benchmarks.policies import REFERENCE_POLICY
-from benchmarks.stats import paired_difference, summarize
+from hfv_gym.metrics import DEG, HIGHER_IS_BETTER
+from hfv_gym.stats import paired_difference, summarize
 
 HEADLINE_SCENARIO = "pitch-hybrid"
 
@@ -186,8 +186,9 @@ def headline_table(
         f"`{REFERENCE_POLICY}` on the same seeds)",
         "",
         "| policy | theta IAE (rad s) | overshoot (%) | settling 2 % (s) | settling 5 % (s) | "
-        "loss of control | dIAE vs repair (rad s) | P(improvement) |",
-        "|---|---|---|---|---|---|---|---|",
+        "loss of control | dIAE vs repair (rad s) | P(improvement), unpaired (rliable) | "
+        "paired win rate |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     if paired.empty:
         lines.insert(1, f"(`{REFERENCE_POLICY}` was not run: no paired differences)")
@@ -217,16 +218,17 @@ def headline_table(
                 else f"{fmt(d['median'])} [{fmt(d['median_lo'])}, {fmt(d['median_hi'])}]"
             )
         )
-        p_imp = (
-            ""
-            if policy == REFERENCE_POLICY
-            else ("n/a" if d is None else f"{d['p_improvement']:.2f}")
-        )
+        if policy == REFERENCE_POLICY:
+            p_imp = win = ""
+        elif d is None:
+            p_imp = win = "n/a"
+        else:
+            p_imp, win = f"{d['p_improvement']:.2f}", f"{d['win_rate']:.2f}"
         lines.append(
             f"| {policy} | {fmt(iae['median'])} "
             f"[{fmt(iae['median_lo'])}, {fmt(iae['median_hi'])}] | "
             f"{fmt(os_['median'])} | {fmt(s2['median'])} | {fmt(s5['median'])} | "
-            f"{loc['mean']:.0%} | {diff} | {p_imp} |"
+            f"{loc['mean']:.0%} | {diff} | {p_imp} | {win} |"
         )
     return "\n".join(lines)
 
@@ -377,7 +379,7 @@ def paired_markdown(paired: pd.DataFrame, scenario: str = HEADLINE_SCENARIO) -> 
             x = x.iloc[0]
             cells.append(
                 f"{fmt(x['median'])} [{fmt(x['median_lo'], 2)}, {fmt(x['median_hi'], 2)}], "
-                f"P={x['p_improvement']:.2f}"
+                f"P={x['p_improvement']:.2f}, W={x['win_rate']:.2f}"
             )
         lines.append(_row(cells))
     return "\n".join(lines)
@@ -401,7 +403,7 @@ Our figures are not expected to match Table 4, and nothing was tuned toward it. 
   (NASA winged-cone fits) and every gain are assumptions, so no number here can be the paper's.
 - The paper does not state its settling band, its steady-state window, its e_ss unit, over which
   channels the max and min are taken, or the value of d_mu*; ours are stated in
-  `benchmarks/metrics.py` (2 % band, last 2 s, e_ss in deg, channels with a step) and
+  `hfv_gym/metrics.py` (2 % band, last 2 s, e_ss in deg, channels with a step) and
   `hfv_gym/scenarios.py` (d_mu* = 1 deg). The scheme of [26] is not implemented.
 - Table 4 comes from one simulation; ours are medians over seeds of the eq-81 inertia draw.
 """
@@ -471,7 +473,8 @@ def training_seed_section(df: pd.DataFrame) -> list[str]:
         f"## Learned agents across training seeds ({HEADLINE_SCENARIO})",
         "",
         "The spread between training seeds is part of the result: per recipe, the IQM of the "
-        "per-seed medians with a 95 % bootstrap interval across training seeds, beside the "
+        "per-seed medians with the range of those medians (a 95 % bootstrap interval across "
+        f"training seeds from {seed_stats.MIN_SEEDS_FOR_INTERVAL} seeds on), beside the "
         "pooled episodes with an interval across episodes stratified by seed "
         "(`benchmarks/seed_stats.py`, rliable's runs-by-tasks layout).",
         "",
@@ -489,7 +492,7 @@ def report_markdown(df, summary, paired, meta, figures_made: dict[str, str]) -> 
         "",
         "Every policy met the same seeds, so the same inertia, d_mu*, disturbance, noise and "
         "command draws (common random numbers). Metric definitions (bands, windows, units) are "
-        "in `benchmarks/metrics.py`; statistics in `benchmarks/stats.py`. Per-episode values "
+        "in `hfv_gym/metrics.py`; statistics in `hfv_gym/stats.py`. Per-episode values "
         "are in `metrics.parquet` / `metrics.csv`, summaries in `summary.csv`, paired "
         "differences in `paired.csv`.",
         "",
@@ -503,8 +506,10 @@ def report_markdown(df, summary, paired, meta, figures_made: dict[str, str]) -> 
         "",
         f"## Paired differences against `{REFERENCE_POLICY}` on {HEADLINE_SCENARIO}",
         "",
-        "Median of `policy - reference` over the shared seeds [95 % CI]; P = P(improvement) "
-        "(rliable's definition, P(X < Y) for a cost). SI units (rad, rad s, rad^2 s).",
+        "Median of `policy - reference` over the shared seeds [95 % CI]; P = rliable's "
+        "unpaired probability of improvement (P(X < Y) over all pairs of seeds, for a cost); "
+        "W = the paired win rate (the fraction of seeds on which the policy beats the reference "
+        "on that same seed, ties counting one half). SI units (rad, rad s, rad^2 s).",
         "",
         paired_markdown(paired),
         "",

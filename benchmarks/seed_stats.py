@@ -8,13 +8,16 @@ the benchmark's episodes of all of them give two different intervals:
   median over its evaluation episodes; then the interquartile mean (IQM) of those per-seed
   medians and its 95 % percentile-bootstrap interval, resampling training seeds
   (``scipy.stats.bootstrap``). This is rliable's runs x tasks layout with one task per call.
+  With fewer than :data:`MIN_SEEDS_FOR_INTERVAL` training seeds, resampling them can only return
+  values between their smallest and largest median, so the table gives that range and calls it
+  the range (``seeds_interval = "range"``), not a confidence interval.
 - **across evaluation episodes** (what other episodes would give, for these trained agents): the
   IQM of all episodes pooled and its interval from a bootstrap stratified by training seed (each
   seed's episodes resampled among themselves, ``scipy.stats.bootstrap`` with one sample per seed).
 
 When seeds differ more than episodes do, the first interval is much wider: quoting only the
-second would overstate how reproducible the recipe is. Fewer than two training seeds give no
-interval across seeds (NaN). The resampling seed is fixed, so the same data gives the same table.
+second would overstate how reproducible the recipe is. One training seed gives no interval
+across seeds (NaN). The resampling seed is fixed, so the same data gives the same table.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import re
 import numpy as np
 import pandas as pd
 
-from benchmarks.stats import (
+from hfv_gym.stats import (
     BOOTSTRAP_SEED,
     CONFIDENCE,
     N_RESAMPLES,
@@ -36,12 +39,15 @@ from benchmarks.stats import (
 
 #: ``<stem>_s<seed>``: the run (and shipped agent) names of :mod:`agents.sweep`.
 SEED_NAME = re.compile(r"^(?P<stem>.+)_s(?P<seed>\d+)$")
+#: Fewest training seeds whose bootstrap interval is more than their range.
+MIN_SEEDS_FOR_INTERVAL = 5
 COLUMNS = (
     "algorithm",
     "n_seeds",
     "n_episodes",
     "seed_medians",
     "iqm_over_seeds",
+    "seeds_interval",
     "seeds_lo",
     "seeds_hi",
     "iqm_pooled",
@@ -60,7 +66,9 @@ def two_level_intervals(
 
     ``rows_by_training_seed``: ``{algorithm: {training_seed: values of the evaluation episodes}}``
     (a cost or a score; NaN entries dropped, ``inf`` kept). Columns: :data:`COLUMNS`;
-    ``seed_medians`` is the tuple of per-seed medians in training-seed order.
+    ``seed_medians`` is the tuple of per-seed medians in training-seed order; ``seeds_lo`` and
+    ``seeds_hi`` bound the interval across seeds that ``seeds_interval`` names (``"95 % CI"``,
+    ``"range"`` of the per-seed medians, or ``"none"`` for one seed).
     """
     if not rows_by_training_seed:
         raise ValueError("rows_by_training_seed is empty: no algorithm to summarise")
@@ -76,9 +84,14 @@ def two_level_intervals(
                 raise ValueError(f"algorithm {algorithm!r}, training seed {s!r}: no episodes")
             samples[s] = x
         medians = np.array([np.median(x) for x in samples.values()])
-        if medians.size >= 2:
+        if medians.size >= MIN_SEEDS_FOR_INTERVAL:
+            seeds_interval = f"{confidence * 100:g} % CI"
             seeds_lo, seeds_hi = bootstrap_ci(medians, iqm, confidence, n_resamples, seed)
+        elif medians.size >= 2:
+            seeds_interval = "range"
+            seeds_lo, seeds_hi = float(medians.min()), float(medians.max())
         else:
+            seeds_interval = "none"
             seeds_lo = seeds_hi = math.nan
         pooled = np.concatenate(list(samples.values()))
         episodes_lo, episodes_hi = _stratified_ci(
@@ -91,6 +104,7 @@ def two_level_intervals(
                 "n_episodes": int(pooled.size),
                 "seed_medians": tuple(float(m) for m in medians),
                 "iqm_over_seeds": float(iqm(medians)),
+                "seeds_interval": seeds_interval,
                 "seeds_lo": seeds_lo,
                 "seeds_hi": seeds_hi,
                 "iqm_pooled": float(iqm(pooled)),
@@ -134,20 +148,24 @@ def by_training_seed(
 
 
 def markdown(table: pd.DataFrame, label: str = "theta IAE (rad s)", digits: int = 4) -> str:
-    """The table as markdown: IQM [95 % CI] across training seeds and across episodes."""
+    """The table as markdown: IQM [interval] across training seeds and across episodes.
+
+    The interval across training seeds is labelled in its cell: the 95 % CI, or the range of the
+    per-seed medians when there are too few seeds for a bootstrap to say more.
+    """
 
     def f(v):
         return "—" if not np.isfinite(v) else f"{v:.{digits}g}"
 
     lines = [
-        f"| agent recipe | training seeds | episodes | {label}: IQM over seeds [95 % CI over "
+        f"| agent recipe | training seeds | episodes | {label}: IQM over seeds [interval over "
         "training seeds] | IQM of all episodes [95 % CI over episodes] |",
         "|---|---:|---:|---|---|",
     ]
     for r in table.itertuples():
         lines.append(
             f"| {r.algorithm} | {r.n_seeds} | {r.n_episodes} | {f(r.iqm_over_seeds)} "
-            f"[{f(r.seeds_lo)}, {f(r.seeds_hi)}] | {f(r.iqm_pooled)} "
+            f"[{r.seeds_interval} {f(r.seeds_lo)}, {f(r.seeds_hi)}] | {f(r.iqm_pooled)} "
             f"[{f(r.episodes_lo)}, {f(r.episodes_hi)}] |"
         )
     return "\n".join(lines)

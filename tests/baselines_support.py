@@ -1,4 +1,4 @@
-"""Shared helpers of the ``test_baselines_*`` tests: one rollout loop and the step metrics.
+"""Shared helpers of the ``test_baselines_*`` tests: one rollout loop and its step metrics.
 
 Not a test module (no ``test_`` prefix); the tests import it from their own directory.
 """
@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 import hfv_gym
+from hfv_gym.metrics import channel_metrics
 from hfv_gym.scenarios import SCENARIOS
 
 
@@ -43,13 +44,15 @@ def rollout(
 ) -> dict[str, np.ndarray]:
     """Run ``controller`` for one episode; arrays over steps of what it saw and what happened.
 
-    ``state`` rows are the true plant state after each step (times ``t`` = dt, 2 dt, ...);
-    ``obs`` the observation the controller acted on, ``obs_state`` and ``obs_disturbance`` the
-    hidden truth at that observation's time; ``diag`` (with ``keep_state``) the controller's
-    diagnostics after each ``predict``.
+    ``state`` rows are the true plant state after each step (times ``t`` = dt, 2 dt, ...),
+    ``initial_state`` and ``initial_reference`` the reset's row (t = 0); ``obs`` the observation
+    the controller acted on, ``obs_state`` and ``obs_disturbance`` the hidden truth at that
+    observation's time; ``diag`` (with ``keep_state``) the controller's diagnostics after each
+    ``predict``.
     """
     env = make_env(scenario, **(env_kwargs or {}))
     obs, info = env.reset(seed=seed, options={"draw": draw} if draw is not None else None)
+    initial = {"initial_state": info["state"], "initial_reference": info["reference"]}
     steps = steps if steps is not None else env.unwrapped.config.steps_per_episode
     state, start = None, np.array([True])
     keys = ("t", "obs", "obs_state", "obs_disturbance", "action", "state", "reference",
@@ -74,7 +77,7 @@ def rollout(
         out["dS"].append(info["dS"])
         if terminated or truncated:
             break
-    result = {k: np.asarray(v) for k, v in out.items()}
+    result = {k: np.asarray(v) for k, v in (out | initial).items()}
     result["terminated"] = np.asarray(terminated)
     result["dt"] = np.asarray(env.unwrapped.config.dt)
     if keep_state:
@@ -82,42 +85,20 @@ def rollout(
     return result
 
 
-def step_metrics(
-    run: dict, channel: int = 2, band: float = 0.02, until: float | None = None
-) -> dict:
-    """Metrics of the response of ``channel`` to its (single) step command.
+def step_metrics(run: dict, channel: int = 2) -> dict:
+    """The benchmark's metrics (:func:`hfv_gym.metrics.channel_metrics`) of ``channel`` in ``run``.
 
-    ``iae`` (rad s) integrates ``|x - x_c|`` over the run (or up to ``until`` s) as the sum over
-    the states after each step times ``dt`` (right Riemann sum: the error at t = 0 is not
-    counted); ``overshoot``
-    (%) is the largest excursion past the command relative to the step; ``settling`` (s) is the
-    time after which ``|x - x_c|`` stays within ``band`` of the step (``inf`` if it ends outside);
-    ``ss_error`` is the mean ``|x - x_c|`` over the last second.
+    Scored on the episode's rows from the reset's on: ``iae`` (rad s), ``overshoot`` (%),
+    ``settling`` (2 % band, s) and ``ss_error`` (mean ``|x - x_c|`` over the last 2 s), each
+    ``inf`` if the episode lost control.
     """
-    t, x, ref, dt = (
-        run["t"],
-        run["state"][:, channel],
-        run["reference"][:, channel],
-        float(run["dt"]),
-    )
-    if until is not None:
-        keep = t <= until + 1e-9
-        t, x, ref = t[keep], x[keep], ref[keep]
-    err = x - ref
-    step = ref[-1]
-    iae = float(np.abs(err).sum() * dt)
-    overshoot = float(max(0.0, np.max(np.sign(step) * err)) / abs(step) * 100.0) if step else np.nan
-    outside = np.flatnonzero(np.abs(err) > band * abs(step))
-    if outside.size == 0:
-        settling = 0.0
-    elif outside[-1] == len(err) - 1:
-        settling = np.inf
-    else:
-        settling = float(t[outside[-1] + 1])  # from the first sample that stays inside
-    n_last = max(1, int(round(1.0 / dt)))
+    x = np.concatenate([[run["initial_state"][channel]], run["state"][:, channel]])
+    ref = np.concatenate([[run["initial_reference"][channel]], run["reference"][:, channel]])
+    t = np.arange(len(x)) * float(run["dt"])
+    m = channel_metrics(t, x, ref, lost=bool(run["terminated"]))
     return {
-        "iae": iae,
-        "overshoot": overshoot,
-        "settling": settling,
-        "ss_error": float(np.abs(err[-n_last:]).mean()),
+        "iae": m["iae"],
+        "overshoot": m["overshoot"],
+        "settling": m["settling_time_2pct"],
+        "ss_error": m["steady_state_error"],
     }

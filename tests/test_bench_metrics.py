@@ -6,7 +6,7 @@ import control
 import numpy as np
 import pytest
 
-from benchmarks import metrics as M  # noqa: N812
+from hfv_gym import metrics as M  # noqa: N812
 
 
 def second_order(zeta: float, wn: float = 2.0, t_end: float = 15.0, dt: float = 0.001):
@@ -90,6 +90,7 @@ def test_channel_metrics_take_the_largest_step():
 
 
 def test_a_lost_episode_scores_inf(tmp_path):
+    from benchmarks.metrics import episode_metrics
     from benchmarks.rollout import rollout
 
     class Zero:  # open loop: the unstable short period diverges
@@ -98,7 +99,7 @@ def test_a_lost_episode_scores_inf(tmp_path):
 
     traj = rollout(Zero(), "pitch-hybrid", [0, 1])
     assert traj.terminated.all()
-    rows = {(c, m): v for c, m, v in M.episode_metrics(traj, 0)}
+    rows = {(c, m): v for c, m, v in episode_metrics(traj, 0)}
     assert rows[("episode", "loss_of_control")] == 1.0
     assert rows[("theta", "iae")] == math.inf
     assert rows[("elevator", "control_effort")] == math.inf

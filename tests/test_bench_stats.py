@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks import stats as S  # noqa: N812
+from hfv_gym import stats as S  # noqa: N812
 
 
 def test_iqm_is_the_mean_of_the_middle_half():

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from benchmarks.seed_stats import by_training_seed, markdown, two_level_intervals
-from benchmarks.stats import iqm
+from hfv_gym.stats import iqm
 
 
 def synthetic(rng, offsets, noise, n_episodes=40):

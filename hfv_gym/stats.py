@@ -1,11 +1,16 @@
-"""Statistics over seeds: location, bootstrap intervals, paired differences, P(improvement).
+"""Statistics over seeds: location, bootstrap intervals, paired differences, who wins.
 
 Every policy meets the same seeds (common random numbers), so comparisons are *paired*: the
-difference ``x_i - y_i`` on seed ``i`` removes the variation the draws share. Intervals are 95 %
-percentile-bootstrap intervals (``scipy.stats.bootstrap``; the percentile method, because metric
-samples are often degenerate, e.g. a loss-of-control rate of 0 on every seed, where BCa fails).
+difference ``x_i - y_i`` on seed ``i`` removes the variation the draws share. Two ways of saying
+who is better sit side by side: rliable's probability of improvement, which compares every seed
+of one policy with every seed of the other and so ignores the pairing (*unpaired*), and the
+*paired* win rate, the fraction of seeds on which one beats the other on that same seed.
 
-Samples may contain ``inf`` (an episode that lost control, :mod:`benchmarks.metrics`): the median
+Intervals are 95 % percentile-bootstrap intervals (``scipy.stats.bootstrap``; the percentile
+method, because metric samples are often degenerate, e.g. a loss-of-control rate of 0 on every
+seed, where BCa fails).
+
+Samples may contain ``inf`` (an episode that lost control, :mod:`hfv_gym.metrics`): the median
 and the interquartile mean stay defined while fewer than a quarter of the seeds are infinite; the
 mean is then ``inf``, honestly. NaN entries (a metric undefined on an episode) are dropped.
 """
@@ -110,11 +115,12 @@ def summarize(x) -> dict[str, float]:
 
 
 def probability_of_improvement(x, y, lower_is_better: bool = True) -> float:
-    """P(X better than Y) as rliable defines it: the Mann-Whitney U statistic over all pairs.
+    """Unpaired P(X better than Y) as rliable defines it: the Mann-Whitney U statistic.
 
     ``(1 / (n m)) sum_i sum_j S(x_i, y_j)`` with ``S = 1`` when ``x_i`` is better (``x_i < y_j`` for
-    a cost), ``1/2`` on a tie, else 0. Here ``x`` and ``y`` are the two policies' values on the
-    same seeds. NaN pairs are dropped.
+    a cost), ``1/2`` on a tie, else 0: every seed of ``x`` against every seed of ``y``, so which
+    seeds share draws does not enter (:func:`paired_win_rate` is the paired count). Here ``x`` and
+    ``y`` are the two policies' values on the same seeds; NaN pairs are dropped.
     """
     x, y = _paired(x, y)
     if x.size == 0:
@@ -126,7 +132,7 @@ def probability_of_improvement(x, y, lower_is_better: bool = True) -> float:
 
 
 def paired_win_rate(x, y, lower_is_better: bool = True) -> float:
-    """Fraction of seeds on which ``x`` beats ``y`` (ties count 1/2)."""
+    """Paired win rate: the fraction of seeds ``i`` on which ``x_i`` beats ``y_i`` (ties 1/2)."""
     x, y = _paired(x, y)
     if x.size == 0:
         return math.nan
@@ -136,7 +142,8 @@ def paired_win_rate(x, y, lower_is_better: bool = True) -> float:
 
 
 def paired_difference(x, y, lower_is_better: bool = True) -> dict[str, float]:
-    """Summary of ``x_i - y_i`` over paired seeds, with P(improvement) and the win rate.
+    """Summary of ``x_i - y_i`` over paired seeds, with the unpaired probability of improvement
+    (``p_improvement``) and the paired win rate (``win_rate``).
 
     A pair where both are ``inf`` (both lost control) is a tie: difference 0. One ``inf`` gives
     ``+-inf``, which the median and its interval carry honestly.
