@@ -67,3 +67,13 @@ def test_benchmark_rows_are_grouped_by_the_sweep_name_stem():
     assert list(groups["ppo_train"][1]) == [12.0, 13.0, 14.0]
     text = markdown(two_level_intervals(groups))
     assert text.count("\n") == 3 and "| ppo_train | 2 | 6 |" in text
+
+
+def test_three_training_seeds_give_their_range_not_a_confidence_interval():
+    data = {"ppo": {0: [1.0, 1.1, 0.9], 1: [2.0, 2.2, 1.8], 2: [3.0, 3.3, 2.7]}}
+    row = two_level_intervals(data).iloc[0]
+    assert row.seeds_interval == "range"
+    assert (row.seeds_lo, row.seeds_hi) == (1.0, 3.0)  # the smallest and largest seed medians
+    assert "[range 1, 3]" in markdown(two_level_intervals(data))
+    five = {"ppo": {s: [float(s)] for s in range(5)}}
+    assert two_level_intervals(five).iloc[0].seeds_interval == "95 % CI"
