@@ -22,6 +22,11 @@ from agents.registry import TRAINED_DIR, design_model, list_agents, load_agent
 from hfv_gym.stats import paired_difference
 
 REEVALUATE_COMMAND = "python -m agents.report --reevaluate"
+NOT_REEVALUATED = (
+    "the training run, with the theta IAE of agents.evaluate at its commit (a rectangle sum from "
+    f"row 0, not the benchmark's trapezoid); this model was not shipped, so {REEVALUATE_COMMAND} "
+    "cannot re-run it"
+)
 
 COLUMNS = (
     "agent",
@@ -115,11 +120,8 @@ def reevaluate(name: str) -> dict:
     for which, record in meta.get("final_evaluation", {}).items():
         if which == shipped:
             meta["final_evaluation"][which] = result
-        elif "evaluated_by" not in record:
-            record["evaluated_by"] = (
-                "training (agents.evaluate of its commit; this model was not shipped, so it "
-                f"is not re-run by {REEVALUATE_COMMAND})"
-            )
+        else:
+            record["evaluated_by"] = NOT_REEVALUATED
     path.write_text(json.dumps(meta, indent=2))
     return result
 
