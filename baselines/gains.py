@@ -205,9 +205,12 @@ class LQRGains:
     Only theta and its integral are weighted. R sets the fast closed-loop pair at
     -44.7 +- 46.3j rad/s (``design/findings.md``: near -46 +- 45j works at this step; R = 1e-3
     puts it at -79 +- 83j and saturates longer); the integral weight 300 moves the integrator pole
-    to -17 rad/s for disturbance rejection (theta IAE on pitch-hybrid, seeds 0-2: weight 10 gave
-    0.0101 rad s, 100 gave 0.0050, 300 gave 0.0037). With the reference on the error
-    (``setpoint_weight = 1``) the integrator's zero overshoots by 18 %; 0.7 gives 0.25 %.
+    to -17 rad/s for disturbance rejection. It was chosen on validation episodes, never on a
+    suite's, by ``python -m benchmarks.validation`` (``pitch-hybrid``, seeds 90000-90015): the
+    lowest median theta IAE among the weights 10, 30, ..., 3000 whose theta overshoot stays
+    within 1 % on 90 % of the episodes (median IAE 0.0128, 0.0081, 0.0053, 0.0039 rad s for 10 to
+    300; 1000 gives 0.0029 but overshoots by 2.4 % on some inertia draws). With the reference on
+    the error (``setpoint_weight = 1``) the integrator's zero overshoots by 18 %; 0.7 gives 0.25 %.
     """
 
     Q: tuple[float, float, float, float] = (0.0, 0.0, 1.0, 300.0)

@@ -20,8 +20,9 @@ The weights (:class:`baselines.gains.LQRGains`) put the fast closed-loop pair ne
 ``b`` leaves the regulator (and its poles) unchanged and only scales how the command enters the
 proportional path: with ``b = 1`` the integrator's zero overshoots a step by 18 %. The initial
 command of a 3.27 deg step still meets the 10 deg limit for a step or two, which the anti-windup
-handles. Measured on ``pitch-hybrid`` (seeds 0-9): theta IAE 0.00366 rad s, 2 % settling
-0.17-0.18 s, overshoot 0.24 %, steady-state error 7.8e-5 rad.
+handles. Measured by the quick suite (``hfv-bench run --quick``: ``pitch-hybrid``, seeds 0-7,
+medians in its ``report.md``): theta IAE 0.00394 rad s, 2 % settling 0.17 s, overshoot 0.24 %,
+steady-state error 1.0e-4 rad.
 python-control is needed to build the controller (``pip install hfv-gym[bench]``), not to run it.
 """
 

@@ -8,8 +8,9 @@ held-out 1_000_000 + s, :mod:`benchmarks.suite`) and from the learned agents' (t
 
 :func:`choose_lqr_integral_weight` re-runs the choice of the LQR's integral weight
 (:class:`baselines.gains.LQRGains`): each candidate on ``pitch-hybrid`` at the validation seeds,
-scored by the medians of :mod:`hfv_gym.metrics`: the lowest theta IAE among the weights whose
-overshoot stays within :data:`MAX_OVERSHOOT`.
+scored by :mod:`hfv_gym.metrics`: the lowest median theta IAE among the weights whose theta
+overshoot stays within :data:`MAX_OVERSHOOT` % on :data:`OVERSHOOT_QUANTILE` of the episodes
+(a larger integral weight keeps lowering the IAE while the overshoot of some inertia draws grows).
 """
 
 from __future__ import annotations
@@ -28,32 +29,43 @@ from hfv_gym.vector_env import HFVVectorEnv
 VALIDATION_SEEDS = tuple(range(90_000, 90_016))
 VALIDATION_SCENARIO = "pitch-hybrid"
 #: Integral weights tried: a half-decade ladder.
-LQR_INTEGRAL_WEIGHTS = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0, 30000.0)
-#: Largest median theta overshoot (%) a chosen gain may cause.
+LQR_INTEGRAL_WEIGHTS = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0)
+#: A chosen gain keeps the theta overshoot within MAX_OVERSHOOT % on this fraction of episodes.
+OVERSHOOT_QUANTILE = 0.9
 MAX_OVERSHOOT = 1.0
-THETA_IAE = ("theta", "iae")
-THETA_OVERSHOOT = ("theta", "overshoot")
-ELEVATOR_TV = ("elevator", "control_tv")
 
 
-def validation_medians(
+def validation_values(
     policy, scenario: str = VALIDATION_SCENARIO, seeds=VALIDATION_SEEDS
-) -> dict[tuple[str, str], float]:
-    """Medians over ``seeds`` of the benchmark's metrics of ``policy`` on ``scenario``, keyed by
-    ``(channel, metric)`` (:mod:`hfv_gym.metrics`)."""
+) -> dict[tuple[str, str], np.ndarray]:
+    """Per-episode values of the benchmark's metrics (:mod:`hfv_gym.metrics`) of ``policy`` on
+    ``scenario`` at ``seeds``, keyed by ``(channel, metric)``."""
     traj = rollout(policy, scenario, seeds)
     values: dict[tuple[str, str], list[float]] = {}
     for i in range(len(traj.seeds)):
         for channel, metric, value in episode_metrics(traj, i):
             values.setdefault((channel, metric), []).append(value)
-    return {key: float(np.median(v)) for key, v in values.items()}
+    return {key: np.array(v) for key, v in values.items()}
+
+
+def lqr_scores(values: dict[tuple[str, str], np.ndarray]) -> dict[str, float]:
+    """What the choice looks at: the median theta IAE (rad s) and the theta overshoot (%), its
+    median and its :data:`OVERSHOOT_QUANTILE` quantile over the episodes."""
+    overshoot = values[("theta", "overshoot")]
+    return {
+        "theta_iae": float(np.median(values[("theta", "iae")])),
+        "overshoot_median": float(np.median(overshoot)),
+        "overshoot_quantile": float(np.quantile(overshoot, OVERSHOOT_QUANTILE)),
+        "elevator_tv": float(np.median(values[("elevator", "control_tv")])),
+    }
 
 
 def choose_lqr_integral_weight(
     weights=LQR_INTEGRAL_WEIGHTS, scenario: str = VALIDATION_SCENARIO, seeds=VALIDATION_SEEDS
-) -> tuple[float, dict[float, dict[tuple[str, str], float]]]:
-    """The integral weight (``LQRGains.Q[3]``) with the lowest median theta IAE among those whose
-    median theta overshoot is at most :data:`MAX_OVERSHOOT`, and every weight's medians.
+) -> tuple[float, dict[float, dict[str, float]]]:
+    """The integral weight (``LQRGains.Q[3]``) with the lowest median theta IAE among those that
+    keep the overshoot within :data:`MAX_OVERSHOOT` on :data:`OVERSHOOT_QUANTILE` of the
+    episodes, and every weight's :func:`lqr_scores`.
 
     The other weights stay those of :class:`LQRGains`. Ties go to the smaller weight.
     """
@@ -65,14 +77,15 @@ def choose_lqr_integral_weight(
     scores = {}
     for w in weights:
         gains = dataclasses.replace(base, Q=(*base.Q[:3], w))
-        scores[w] = validation_medians(LQRIntegral(design, gains), scenario, seeds)
-    admissible = [w for w in sorted(scores) if scores[w][THETA_OVERSHOOT] <= MAX_OVERSHOOT]
+        scores[w] = lqr_scores(validation_values(LQRIntegral(design, gains), scenario, seeds))
+    admissible = [w for w in sorted(scores) if scores[w]["overshoot_quantile"] <= MAX_OVERSHOOT]
     if not admissible:
         raise ValueError(
-            f"no integral weight in {weights} keeps the median theta overshoot within "
-            f"{MAX_OVERSHOOT} %: {[scores[w][THETA_OVERSHOOT] for w in weights]}"
+            f"no integral weight in {weights} keeps the theta overshoot within {MAX_OVERSHOOT} % "
+            f"on {OVERSHOOT_QUANTILE * 100:g} % of the episodes: "
+            f"{[scores[w]['overshoot_quantile'] for w in weights]}"
         )
-    best = min(admissible, key=lambda w: scores[w][THETA_IAE])
+    best = min(admissible, key=lambda w: scores[w]["theta_iae"])
     return best, scores
 
 
@@ -88,13 +101,18 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     first, last = VALIDATION_SEEDS[0], VALIDATION_SEEDS[-1]
     best, scores = choose_lqr_integral_weight(scenario=args.scenario)
-    print(f"LQR integral weight on {args.scenario}, seeds {first}-{last} (medians):")
-    print("| weight | theta IAE (rad s) | theta overshoot (%) | elevator total variation (rad) |")
-    print("|---:|---:|---:|---:|")
+    print(f"LQR integral weight on {args.scenario}, seeds {first}-{last}:")
+    q = f"{OVERSHOOT_QUANTILE * 100:g} %"
+    print(
+        "| weight | median theta IAE (rad s) | median overshoot (%) | "
+        f"{q} quantile of overshoot (%) | median elevator total variation (rad) |"
+    )
+    print("|---:|---:|---:|---:|---:|")
     for w, m in scores.items():
         print(
-            f"| {w:g}{' (chosen)' if w == best else ''} | {m[THETA_IAE]:.5f} | "
-            f"{m[THETA_OVERSHOOT]:.3f} | {m[ELEVATOR_TV]:.4f} |"
+            f"| {w:g}{' (chosen)' if w == best else ''} | {m['theta_iae']:.5f} | "
+            f"{m['overshoot_median']:.2f} | {m['overshoot_quantile']:.2f} | "
+            f"{m['elevator_tv']:.4f} |"
         )
     return 0
 

@@ -1,5 +1,6 @@
 """Validation seeds are nobody's test seeds; the LQR weight's choice runs from them."""
 
+import numpy as np
 import pytest
 
 from agents.config import EVAL_SEED, FINAL_EVAL_SEED, TRAIN_SEED_BASE, TrainConfig
@@ -28,14 +29,27 @@ def test_the_choice_is_the_lowest_theta_iae_within_the_overshoot_bound(monkeypat
         1000.0: (0.5, 2 * over),
     }
 
-    def medians(policy, scenario, seeds):
+    def values(policy, scenario, seeds):
         iae, overshoot = iae_and_overshoot[policy.gains.Q[3]]
-        return {validation.THETA_IAE: iae, validation.THETA_OVERSHOOT: overshoot}
+        return {
+            ("theta", "iae"): np.full(10, iae),
+            ("theta", "overshoot"): np.full(10, overshoot),
+            ("elevator", "control_tv"): np.ones(10),
+        }
 
-    monkeypatch.setattr(validation, "validation_medians", medians)
+    monkeypatch.setattr(validation, "validation_values", values)
     best, scores = validation.choose_lqr_integral_weight(list(iae_and_overshoot))
     assert best == 30.0 and sorted(scores) == sorted(iae_and_overshoot)
     with pytest.raises(ValueError, match="no integral weight in"):
         validation.choose_lqr_integral_weight([1000.0])
     with pytest.raises(ValueError, match=r"positive numbers, got \[10.0, -1.0\]"):
         validation.choose_lqr_integral_weight([10, -1])
+
+
+def test_the_overshoot_bound_is_on_a_quantile_not_the_median():
+    overshoot = np.r_[np.zeros(8), 5.0, 5.0]  # two episodes of ten overshoot by 5 %
+    values = {("theta", "iae"): np.ones(10), ("theta", "overshoot"): overshoot,
+              ("elevator", "control_tv"): np.ones(10)}  # fmt: skip
+    scores = validation.lqr_scores(values)
+    assert scores["overshoot_median"] == 0.0
+    assert scores["overshoot_quantile"] > validation.MAX_OVERSHOOT
