@@ -34,7 +34,7 @@ from hfv_gym.stats import (
     N_RESAMPLES,
     bootstrap_ci,
     iqm,
-    percentile_interval,
+    stratified_iqm_ci,
 )
 
 #: ``<stem>_s<seed>``: the run (and shipped agent) names of :mod:`agents.sweep`.
@@ -94,7 +94,7 @@ def two_level_intervals(
             seeds_interval = "none"
             seeds_lo = seeds_hi = math.nan
         pooled = np.concatenate(list(samples.values()))
-        episodes_lo, episodes_hi = _stratified_ci(
+        episodes_lo, episodes_hi = stratified_iqm_ci(
             list(samples.values()), confidence, n_resamples, seed
         )
         out.append(
@@ -113,19 +113,6 @@ def two_level_intervals(
             }
         )
     return pd.DataFrame(out, columns=list(COLUMNS))
-
-
-def _stratified_ci(samples, confidence, n_resamples, seed) -> tuple[float, float]:
-    """Percentile interval of the pooled IQM, each sample (training seed) resampled on its own."""
-    pooled = np.concatenate(samples)
-    if np.all(pooled == pooled[0]) or all(x.size == 1 for x in samples):
-        v = float(iqm(pooled))
-        return (v, v)
-
-    def pooled_iqm(*xs, axis=-1):
-        return iqm(np.concatenate(xs, axis=axis), axis=axis)
-
-    return percentile_interval(tuple(samples), pooled_iqm, confidence, n_resamples, seed)
 
 
 def by_training_seed(

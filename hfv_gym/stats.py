@@ -83,6 +83,26 @@ def percentile_interval(
     return (float(ci.low), float(ci.high))
 
 
+def stratified_iqm_ci(
+    samples,
+    confidence: float = CONFIDENCE,
+    n_resamples: int = N_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+) -> tuple[float, float]:
+    """Percentile interval of the IQM of the pooled ``samples``, each sample (a stratum, e.g. the
+    episodes of one training seed) resampled on its own."""
+    samples = [np.asarray(x, dtype=float) for x in samples]
+    pooled = np.concatenate(samples)
+    if np.all(pooled == pooled[0]) or all(x.size == 1 for x in samples):
+        v = float(iqm(pooled))
+        return (v, v)
+
+    def pooled_iqm(*xs, axis=-1):
+        return iqm(np.concatenate(xs, axis=axis), axis=axis)
+
+    return percentile_interval(tuple(samples), pooled_iqm, confidence, n_resamples, seed)
+
+
 def summarize(x) -> dict[str, float]:
     """n, mean, median, IQM and the 95 % bootstrap intervals of the median and the IQM."""
     x = np.asarray(x, dtype=float)

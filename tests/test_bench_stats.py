@@ -60,3 +60,13 @@ def test_paired_difference():
     assert d["win_rate"] == pytest.approx((4 + 0.5) / 5)
     with pytest.raises(ValueError, match="equal shapes"):
         S.paired_difference([1.0], [1.0, 2.0])
+
+
+def test_stratified_interval_resamples_each_stratum_apart():
+    assert S.stratified_iqm_ci([[2.0, 2.0], [2.0]]) == (2.0, 2.0)  # degenerate: no failure
+    # strata of one value each: resampling within a stratum changes nothing
+    assert S.stratified_iqm_ci([[1.0], [5.0], [9.0]]) == (5.0, 5.0)
+    rng = np.random.default_rng(2)
+    strata = [rng.normal(m, 0.1, 30) for m in (1.0, 2.0, 3.0)]
+    lo, hi = S.stratified_iqm_ci(strata)
+    assert lo < S.iqm(np.concatenate(strata)) < hi and hi - lo < 0.2
