@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hfv_gym.observation import N_OBS, OBSERVATION_LABELS
+
 
 class LearnedPolicy:
     """``model.predict`` on observations normalized as in training (``VecNormalize`` statistics).
@@ -19,6 +21,7 @@ class LearnedPolicy:
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         obs = np.asarray(observation, dtype=np.float32)
+        self._check_finite(observation, obs)
         if self.normalizer is None or not self.normalizer.norm_obs:
             return obs
         return self.normalizer.normalize_obs(obs).astype(np.float32)
@@ -29,4 +32,22 @@ class LearnedPolicy:
             episode_start = np.zeros(len(obs) if obs.ndim == 2 else 1, dtype=bool)
         return self.model.predict(
             obs, state=state, episode_start=episode_start, deterministic=deterministic
+        )
+
+    def _check_finite(self, observation, obs: np.ndarray) -> None:
+        """A NaN or infinity would come out of the network as a torch distribution error."""
+        bad = np.argwhere(~np.isfinite(obs))
+        if not len(bad):
+            return
+        index = tuple(int(i) for i in bad[0])
+        entry = index[-1] if index else None
+        name = (
+            f" ({OBSERVATION_LABELS[entry]})"
+            if entry is not None and obs.shape[-1] == N_OBS
+            else ""
+        )
+        value = np.asarray(observation)[index]
+        raise ValueError(
+            f"{self.label}: observation entry {list(index)}{name} is {value}; "
+            f"a learned agent needs finite observations ({len(bad)} non-finite entries)"
         )

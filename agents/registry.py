@@ -1,15 +1,16 @@
 """Shipped agents by name: ``list_agents()`` and ``load_agent(name_or_path)``.
 
 A shipped agent is a folder ``agents/trained/<name>/`` with ``model.zip``, ``vecnormalize.pkl``
-(if the run normalized observations) and ``metadata.json`` (how it was made, see
-:mod:`agents.train`). ``load_agent`` accepts such a name or the path of any folder laid out the
-same way, and returns a policy with ``predict(obs, state, episode_start, deterministic)`` that
-applies the saved normalization (and, for a residual agent, the classical controller).
+(if the run normalized observations), ``metadata.json`` (how it was made, see
+:mod:`agents.train`) and ``manifest.json`` (its files, their checksums and the facts they agree
+on, see :mod:`agents.manifest`). ``load_agent`` accepts such a name or the path of any folder laid
+out the same way, checks it against its manifest, and returns a policy with
+``predict(obs, state, episode_start, deterministic)`` that applies the saved normalization (and,
+for a residual agent, the classical controller).
 """
 
 from __future__ import annotations
 
-import json
 import pickle
 from pathlib import Path
 
@@ -19,24 +20,33 @@ TRAINED_DIR = Path(__file__).parent / "trained"
 
 
 def list_agents() -> list[str]:
-    """Names of the shipped agents (folders of ``agents/trained`` with a model and metadata)."""
+    """Names of the shipped agents: folders of ``agents/trained`` holding any part of an agent.
+
+    A folder with a part missing is listed, so that loading it names what is missing.
+    """
+    from agents.manifest import MANIFEST, ROLES
+
     if not TRAINED_DIR.is_dir():
         return []
+    parts = (MANIFEST, *ROLES)
     return sorted(
-        p.name
-        for p in TRAINED_DIR.iterdir()
-        if (p / "model.zip").is_file() and (p / "metadata.json").is_file()
+        p.name for p in TRAINED_DIR.iterdir() if any((p / part).is_file() for part in parts)
     )
 
 
 def load_agent(name_or_path: str | Path, label: str | None = None):
-    """The agent ``name_or_path`` (a name of :func:`list_agents` or a folder) as a policy."""
+    """The agent ``name_or_path`` (a name of :func:`list_agents` or a folder) as a policy.
+
+    The folder is checked against its manifest first (:func:`agents.manifest.check_agent`):
+    a missing, swapped or inconsistent part raises FileNotFoundError or ValueError naming it.
+    """
+    from agents.manifest import MODEL, NORMALIZER, check_agent
+
     folder = _agent_folder(name_or_path)
-    metadata = _read_metadata(folder)
-    normalizer = folder / "vecnormalize.pkl"
+    metadata = check_agent(folder)
     return _policy(
-        folder / "model.zip",
-        normalizer if normalizer.exists() else None,
+        folder / MODEL,
+        folder / NORMALIZER if metadata["normalize"] is not None else None,
         metadata,
         label or Path(folder).name,
     )
@@ -70,19 +80,11 @@ def _agent_folder(name_or_path) -> Path:
     if name in list_agents():
         return TRAINED_DIR / name
     path = Path(name)
-    if path.is_dir() and (path / "model.zip").is_file() and (path / "metadata.json").is_file():
+    if path.is_dir():
         return path
     raise ValueError(
-        f"unknown agent {name!r}: not a shipped agent nor a folder with model.zip and "
-        f"metadata.json; shipped agents: {list_agents()}"
+        f"unknown agent {name!r}: not a shipped agent nor a folder; shipped agents: {list_agents()}"
     )
-
-
-def _read_metadata(folder: Path) -> dict:
-    try:
-        return json.loads((folder / "metadata.json").read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"{folder / 'metadata.json'} is not valid JSON: {e}") from e
 
 
 def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, label: str):
