@@ -1,45 +1,78 @@
-"""Callbacks of a training run: held-out evaluation with theta IAE, checkpoints with a clock."""
+"""Callbacks of a training run: validation with theta IAE, checkpoints with a clock."""
 
 from __future__ import annotations
 
 import csv
-import glob
-import json
-import os
-import re
+import io
 import time
 from pathlib import Path
 
-from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+from agents.atomic import atomic_write
+from agents.checkpoints import checkpoint_steps, prune, save_checkpoint
+
+# checkpoint_steps is re-exported: agents.sweep reads the run's checkpoints through this module.
+__all__ = [
+    "CURVE_FIELDS",
+    "Checkpoints",
+    "RunClock",
+    "SaveNormalizer",
+    "ValidationEval",
+    "checkpoint_steps",
+    "trim_curve",
+]
 
 CURVE_FIELDS = ("timesteps", "wall_seconds", "return_mean", "theta_iae_median", "theta_iae_mean")
 
 
 class RunClock:
-    """Wall time of a run summed over its invocations (a resumed run keeps its earlier time)."""
+    """Wall time of a run summed over the invocations whose work it kept.
 
-    def __init__(self, path: Path):
-        self.path = Path(path)
-        saved = json.loads(self.path.read_text()) if self.path.exists() else {}
-        self.before = saved.get("wall_seconds", 0.0)
-        #: Earlier invocations of the run that saved the clock.
-        self.invocations = saved.get("invocations", 1 if saved else 0)
+    ``saved`` is the state stored in the checkpoint a run resumes from (None for a new run): the
+    time a killed invocation spent after its last checkpoint is not counted, as its steps are
+    not either.
+    """
+
+    def __init__(self, saved: dict | None = None):
+        saved = saved or {}
+        self.before = float(saved.get("wall_seconds", 0.0))
+        #: Earlier invocations that contributed to the state the run starts from.
+        self.invocations = int(saved.get("invocations", 0))
         self.start = time.perf_counter()
 
     def seconds(self) -> float:
         return self.before + time.perf_counter() - self.start
 
-    def save(self, timesteps: int) -> None:
-        state = {
+    def state(self, timesteps: int) -> dict:
+        """What a checkpoint stores (this invocation counted)."""
+        return {
             "timesteps": int(timesteps),
             "wall_seconds": self.seconds(),
             "invocations": self.invocations + 1,
         }
-        self.path.write_text(json.dumps(state))
 
 
-class HeldOutEval(EvalCallback):
-    """EvalCallback that also measures theta IAE on the evaluation seeds and writes a curve.
+def trim_curve(path: Path, steps: int) -> None:
+    """Drop the rows of the curve CSV ``path`` after ``steps`` (made by an attempt that was killed
+    after its last checkpoint: the resumed run does not descend from them)."""
+    path = Path(path)
+    if not path.exists():
+        return
+    with open(path, newline="") as f:
+        rows = [r for r in csv.DictReader(f) if int(r["timesteps"]) <= steps]
+    if not rows:
+        path.unlink()
+        return
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=CURVE_FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(path, text.getvalue().encode())
+
+
+class ValidationEval(EvalCallback):
+    """EvalCallback that also measures theta IAE on the validation seeds and writes a curve.
 
     After each of EvalCallback's evaluations (mean return, best-model selection), the current
     model is run by :func:`agents.evaluate.evaluate` on the same scenario and seeds, through
@@ -66,7 +99,7 @@ class HeldOutEval(EvalCallback):
         self.make_policy = make_policy
         self.curve_path = Path(curve_path)
         self.clock = clock
-        if self.curve_path.exists():  # resumed: the best so far stays the best to beat
+        if self.curve_path.exists():  # resumed: the checkpoint's best stays the best to beat
             with open(self.curve_path) as f:
                 rows = list(csv.DictReader(f))
             if rows:
@@ -111,32 +144,41 @@ class SaveNormalizer(BaseCallback):
         return True
 
 
-class Checkpoints(CheckpointCallback):
-    """CheckpointCallback (model, VecNormalize, replay buffer) that keeps the last ``keep``."""
+class Checkpoints(BaseCallback):
+    """A checkpoint (:mod:`agents.checkpoints`) every ``every`` steps; the last ``keep`` are kept.
 
-    def __init__(self, save_freq: int, save_path: Path, clock: RunClock, keep: int = 2):
-        super().__init__(save_freq, str(save_path), save_replay_buffer=True, save_vecnormalize=True)
+    A checkpoint is taken where a rollout starts: the algorithm has just updated on everything it
+    collected (PPO's whole rollout, every transition in SAC's buffer), so a resume repeats or
+    loses nothing. ``selection`` is the run's ``best/`` folder, saved with the checkpoint.
+    """
+
+    def __init__(
+        self, every: int, folder: Path, clock: RunClock, selection: Path | None, keep: int = 2
+    ):
+        super().__init__()
+        self.every = int(every)
+        self.folder = Path(folder)
         self.clock = clock
+        self.selection = selection
         self.keep = keep
+        self.last_saved: int | None = None
+
+    def _init_callback(self) -> None:
+        self.last_saved = self.model.num_timesteps  # the steps it starts from are saved already
+
+    def _on_rollout_start(self) -> None:
+        if self.model.num_timesteps - self.last_saved >= self.every:
+            self.save()
+
+    def save(self) -> Path:
+        path = save_checkpoint(
+            self.folder, self.model, self.clock.state(self.model.num_timesteps), self.selection
+        )
+        prune(self.folder, self.keep)
+        self.last_saved = self.model.num_timesteps
+        if self.verbose:
+            print(f"checkpoint {path}", flush=True)
+        return path
 
     def _on_step(self) -> bool:
-        saving = self.n_calls % self.save_freq == 0
-        super()._on_step()
-        if saving:
-            self.clock.save(self.num_timesteps)
-            for steps in checkpoint_steps(self.save_path)[: -self.keep]:
-                for kind, ext in (("", "zip"), ("replay_buffer_", "pkl"), ("vecnormalize_", "pkl")):
-                    path = os.path.join(self.save_path, f"rl_model_{kind}{steps}_steps.{ext}")
-                    if os.path.exists(path):
-                        os.remove(path)
         return True
-
-
-def checkpoint_steps(folder) -> list[int]:
-    """Timesteps of the model checkpoints in ``folder``, ascending."""
-    steps = []
-    for path in glob.glob(os.path.join(str(folder), "rl_model_*_steps.zip")):
-        m = re.fullmatch(r"rl_model_(\d+)_steps\.zip", os.path.basename(path))
-        if m:
-            steps.append(int(m.group(1)))
-    return sorted(steps)

@@ -11,10 +11,25 @@ ON_POLICY = ("ppo", "ppo_lstm")
 #: Training environments are seeded from here (``TRAIN_SEED_BASE + 1000 * seed + i``), far from
 #: the benchmark's seeds 0..N-1, its held-out seeds 1_000_000 + s and the evaluation seeds.
 TRAIN_SEED_BASE = 5_000_000
-#: Seeds of the evaluation during training (best-model selection); the benchmark uses 0..N-1.
+#: Model selection (the best checkpoint of a run) sees only the validation set: episodes of
+#: VALIDATION_SCENARIO, the training distribution and no benchmark scenario, on the first
+#: ``eval_episodes`` seeds of VALIDATION_SEEDS, a block no suite uses (the benchmark runs seeds
+#: 0..N-1 and its held-out scenario 1_000_000 + s; tests check the two never meet).
+VALIDATION_SCENARIO = "train"
+#: First validation seed.
 EVAL_SEED = 10_000
+VALIDATION_SEEDS = range(EVAL_SEED, EVAL_SEED + 10_000)
 #: Seeds of the final held-out evaluation written into metadata.json (never used for selection).
 FINAL_EVAL_SEED = 20_000
+
+
+def validation_seeds(n_episodes: int) -> range:
+    """The seeds of a validation of ``n_episodes`` episodes (ValueError beyond the block)."""
+    if not 1 <= n_episodes <= len(VALIDATION_SEEDS):
+        raise ValueError(
+            f"a validation has 1 to {len(VALIDATION_SEEDS)} episodes, got {n_episodes}"
+        )
+    return VALIDATION_SEEDS[:n_episodes]
 
 
 @dataclass
@@ -36,13 +51,13 @@ class TrainConfig:
     n_envs: int | None = None
     """number of parallel environments (default: n_envs of the hyperparameter file)"""
     eval_scenario: str = "pitch-hybrid"
-    """scenario of the evaluation during training and of the final evaluation"""
+    """scenario of the final held-out evaluation (selection validates on VALIDATION_SCENARIO)"""
     eval_episodes: int = 16
-    """episodes per evaluation (seeds EVAL_SEED.. during training, FINAL_EVAL_SEED.. at the end)"""
+    """episodes per evaluation (validation seeds 10000.. in training, seeds 20000.. at the end)"""
     eval_freq: int = 100_000
-    """environment steps between evaluations (0: none)"""
+    """environment steps between validations, which choose the best model (0: none)"""
     checkpoint_freq: int = 100_000
-    """environment steps between checkpoints (model, VecNormalize, replay buffer)"""
+    """most environment steps between checkpoints (at most a tenth of the run, whole rollouts)"""
     runs_dir: str = "runs"
     """folder of the run directories"""
     run_name: str | None = None
@@ -63,8 +78,12 @@ class TrainConfig:
             raise ValueError(f"n_envs must be >= 1, got {self.n_envs}")
         if not self.residual_scale > 0:
             raise ValueError(f"residual_scale must be > 0, got {self.residual_scale}")
-        if self.eval_episodes < 1:
-            raise ValueError(f"eval_episodes must be >= 1, got {self.eval_episodes}")
+        if not 1 <= self.eval_episodes <= len(VALIDATION_SEEDS):
+            raise ValueError(
+                f"eval_episodes must be in 1..{len(VALIDATION_SEEDS)}, got {self.eval_episodes}"
+            )
+        if self.checkpoint_freq < 1:
+            raise ValueError(f"checkpoint_freq must be >= 1, got {self.checkpoint_freq}")
 
     @property
     def name(self) -> str:

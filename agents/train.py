@@ -1,17 +1,26 @@
 """One training run, top to bottom: ``train(TrainConfig(...)) -> run_dir``.
 
-Re-running the same configuration continues from the run directory's last checkpoint (model,
-VecNormalize statistics, replay buffer), up to the new ``timesteps``. The run directory holds
-``config.json``, ``tb/`` (TensorBoard), ``checkpoints/``, ``best/`` (best model on the evaluation
-seeds, with its VecNormalize), ``final_model.zip`` (+ ``final_vecnormalize.pkl``),
-``eval_curve.csv`` and ``metadata.json`` (command, config, commit, timesteps, wall time, final
-held-out evaluation).
+Re-running the same configuration continues from the run directory's newest intact checkpoint
+(:mod:`agents.checkpoints`: model, VecNormalize statistics, replay buffer, clock and the model
+selection so far), up to the new ``timesteps``, and says where it resumes from; a damaged newer
+checkpoint is skipped with a warning naming it. What a killed attempt did after its last
+checkpoint does not carry over: its rows of ``eval_curve.csv`` are dropped, ``best/`` is the
+checkpoint's, and each attempt logs to its own TensorBoard folder
+``tb/attempt_<k>_from_<steps>``, whose steps continue from the checkpoint's.
+
+The best model is chosen on the validation set of :mod:`agents.config` (the training
+distribution, on seeds no benchmark suite uses); the final evaluation written into
+``metadata.json`` runs the ``best`` and ``final`` models on ``eval_scenario``'s held-out seeds.
+The run directory holds ``config.json``, ``tb/`` (TensorBoard), ``checkpoints/``, ``best/``,
+``final_model.zip`` (+ ``final_vecnormalize.pkl``), ``eval_curve.csv`` and ``metadata.json``
+(command, config, commit, timesteps, wall time, final held-out evaluation).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -19,11 +28,25 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecNormalize
 
-from agents.callbacks import Checkpoints, HeldOutEval, RunClock, SaveNormalizer, checkpoint_steps
-from agents.config import EVAL_SEED, FINAL_EVAL_SEED, ON_POLICY, TRAIN_SEED_BASE, TrainConfig
+from agents.callbacks import Checkpoints, RunClock, SaveNormalizer, ValidationEval, trim_curve
+from agents.checkpoints import (
+    checkpoint_every,
+    load_checkpoint,
+    newest_intact,
+    restore_selection,
+    rollout_steps,
+)
+from agents.config import (
+    FINAL_EVAL_SEED,
+    TRAIN_SEED_BASE,
+    VALIDATION_SCENARIO,
+    TrainConfig,
+    validation_seeds,
+)
 from agents.envs import make_env
 from agents.hyperparams import default_file, load_hyperparams, make_action_noise
 from agents.provenance import commit
@@ -64,31 +87,27 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
     env_args = dict(residual=config.residual, residual_scale=config.residual_scale)
     train_seed = TRAIN_SEED_BASE + 1000 * config.seed
     env = make_env(n_envs, config.scenario, seed=train_seed, **env_args)  # not yet normalized
+    val_seeds = validation_seeds(config.eval_episodes)
     eval_env = make_env(
-        config.eval_episodes,
-        config.eval_scenario,
+        len(val_seeds),
+        VALIDATION_SCENARIO,
         normalize=hp.normalize,
-        eval_seeds=EVAL_SEED,
+        eval_seeds=val_seeds.start,
         **env_args,
     )
 
     cls = algo_class(config.algo)
-    ckpt_dir = run_dir / "checkpoints"
-    done_steps = checkpoint_steps(ckpt_dir)
-    if done_steps:
-        last = done_steps[-1]
-        print(f"resuming {run_dir} from the checkpoint at {last} steps", flush=True)
-        if hp.normalize is not None:
-            env = VecNormalize.load(str(ckpt_dir / f"rl_model_vecnormalize_{last}_steps.pkl"), env)
-            env.training = True
-        model = cls.load(ckpt_dir / f"rl_model_{last}_steps.zip", env=env, device="cpu")
-        buffer = ckpt_dir / f"rl_model_replay_buffer_{last}_steps.pkl"
-        if config.algo not in ON_POLICY and buffer.exists():
-            model.load_replay_buffer(buffer)
+    ckpt_dir, best_dir = run_dir / "checkpoints", run_dir / "best"
+    resume_from = newest_intact(ckpt_dir, warn=lambda message: print(message, flush=True))
+    if resume_from is not None:
+        model, env, clock_state = load_checkpoint(resume_from, cls, env, hp.normalize is not None)
+        start = int(model.num_timesteps)
+        print(f"resuming {run_dir} from the checkpoint at {start} steps: {resume_from}", flush=True)
         model._last_obs = None  # the environments are fresh: reset them at the start of learn()
-        # New episode streams for the resumed part (the first ones are not replayed): the k-th
-        # resume seeds from train_seed + k * RESUME_SEED_STRIDE.
-        env.seed(train_seed + RunClock(run_dir / "clock.json").invocations * RESUME_SEED_STRIDE)
+        clock = RunClock(clock_state)
+        # New episode streams for the resumed part (the first ones are not replayed): a run
+        # resumed from a checkpoint made by k invocations seeds from train_seed + k * STRIDE.
+        env.seed(train_seed + clock.invocations * RESUME_SEED_STRIDE)
     else:
         if hp.normalize is not None:
             env = VecNormalize(env, **hp.normalize)
@@ -96,37 +115,41 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
         if "action_noise" in kwargs:
             kwargs["action_noise"] = make_action_noise(kwargs["action_noise"])
         model = cls(
-            hp.policy,
-            env,
-            seed=config.seed,
-            device="cpu",
-            verbose=config.verbose,
-            tensorboard_log=str(run_dir / "tb"),
-            **kwargs,
+            hp.policy, env, seed=config.seed, device="cpu", verbose=config.verbose, **kwargs
         )
         env.seed(train_seed)  # the model's constructor seeded the envs with config.seed: undo
+        start, clock = 0, RunClock()
+    # Nothing the killed attempt did after the checkpoint (or an earlier run, from 0) stays.
+    trim_curve(run_dir / "eval_curve.csv", start)
+    if resume_from is not None:
+        restore_selection(resume_from, best_dir)
+    elif best_dir.exists():
+        shutil.rmtree(best_dir)
+    model.set_logger(_attempt_logger(run_dir / "tb", start, config.verbose))
 
-    clock = RunClock(run_dir / "clock.json")
-    callbacks = [Checkpoints(max(config.checkpoint_freq // n_envs, 1), ckpt_dir, clock)]
+    every = checkpoint_every(config.checkpoint_freq, total, rollout_steps(model))
+    print(f"{run_dir}: a checkpoint every {every} steps", flush=True)
+    checkpoints = Checkpoints(every, ckpt_dir, clock, selection=best_dir)
+    callbacks = [checkpoints]
     if config.eval_freq > 0:
-        (run_dir / "best").mkdir(exist_ok=True)
+        best_dir.mkdir(exist_ok=True)
         callbacks.append(
-            HeldOutEval(
+            ValidationEval(
                 eval_env,
-                scenario=config.eval_scenario,
-                seeds=range(EVAL_SEED, EVAL_SEED + config.eval_episodes),
+                scenario=VALIDATION_SCENARIO,
+                seeds=val_seeds,
                 make_policy=lambda model, normalizer: make_policy(
                     model, normalizer, config.residual, config.residual_scale, config.name
                 ),
                 curve_path=run_dir / "eval_curve.csv",
                 clock=clock,
-                n_eval_episodes=config.eval_episodes,
+                n_eval_episodes=len(val_seeds),
                 eval_freq=max(config.eval_freq // n_envs, 1),
-                best_model_save_path=str(run_dir / "best"),
-                log_path=str(run_dir / "best"),
+                best_model_save_path=str(best_dir),
+                log_path=str(best_dir),
                 deterministic=True,
                 verbose=config.verbose,
-                callback_on_new_best=SaveNormalizer(run_dir / "best" / "vecnormalize.pkl"),
+                callback_on_new_best=SaveNormalizer(best_dir / "vecnormalize.pkl"),
             )
         )
     remaining = total - model.num_timesteps
@@ -134,20 +157,27 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
         model.learn(
             remaining,
             callback=CallbackList(callbacks),
-            tb_log_name="tb",
             reset_num_timesteps=False,
             progress_bar=config.progress_bar,
         )
+        checkpoints.save()  # the end of the run, where a longer rerun resumes
     else:
         print(f"{run_dir} already has {model.num_timesteps} >= {total} steps", flush=True)
     model.save(run_dir / "final_model.zip")
     if model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().save(str(run_dir / "final_vecnormalize.pkl"))
-    clock.save(model.num_timesteps)
 
     metadata = _metadata(config, command, hp, n_envs, model, clock, run_dir)
     (run_dir / "metadata.json").write_text(json.dumps(metadata, indent=2))
     return run_dir
+
+
+def _attempt_logger(tb_dir: Path, start: int, verbose: int):
+    """The logger of this invocation: TensorBoard events in ``tb/attempt_<k>_from_<start>``,
+    a folder of its own, so a killed attempt's events after its checkpoint stay apart."""
+    k = len(list(Path(tb_dir).glob("attempt_*"))) + 1
+    folder = Path(tb_dir) / f"attempt_{k:02d}_from_{start}"
+    return configure(str(folder), ["stdout", "tensorboard"] if verbose else ["tensorboard"])
 
 
 def _check_same_run(path: Path, config: TrainConfig) -> None:
@@ -197,7 +227,13 @@ def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
         "observation_labels": list(OBSERVATION_LABELS),
         "observation_shape": list(model.observation_space.shape),
         "train_seeds": f"{TRAIN_SEED_BASE + 1000 * config.seed} + i",
-        "eval_seeds_during_training": [EVAL_SEED, EVAL_SEED + config.eval_episodes - 1],
+        "validation": {
+            "scenario": VALIDATION_SCENARIO,
+            "seeds": [
+                validation_seeds(config.eval_episodes)[0],
+                validation_seeds(config.eval_episodes)[-1],
+            ],
+        },
         "final_evaluation": final_eval,
         "versions": _versions(),
     }
