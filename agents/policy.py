@@ -20,7 +20,8 @@ class LearnedPolicy:
         self.label = label or type(model).__name__
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
-        obs = np.asarray(observation, dtype=np.float32)
+        with np.errstate(over="ignore"):  # an overflow becomes inf, refused just below
+            obs = np.asarray(observation, dtype=np.float32)
         self._check_finite(observation, obs)
         if self.normalizer is None or not self.normalizer.norm_obs:
             return obs

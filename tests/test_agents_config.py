@@ -91,3 +91,34 @@ def test_cli_rejects_a_bad_value(capsys):
     assert "timesteps must be >= 1" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         agents.cli.main(["--algo", "a2c"])
+
+
+def test_validation_never_meets_a_benchmark_episode():
+    from agents.config import (
+        FINAL_EVAL_SEED,
+        TRAIN_SEED_BASE,
+        VALIDATION_SCENARIO,
+        VALIDATION_SEEDS,
+        validation_seeds,
+    )
+    from benchmarks.suite import SUITES
+
+    validation = set(VALIDATION_SEEDS)
+    for suite in SUITES.values():
+        for record in suite.scenarios:
+            assert record.key != VALIDATION_SCENARIO, (suite.name, record.key)
+            assert record.scenario.name != VALIDATION_SCENARIO, (suite.name, record.key)
+            assert not validation & set(record.seeds), (suite.name, record.key)
+    # Nor the final held-out evaluation's seeds, nor the training environments' first seeds.
+    n_max = len(VALIDATION_SEEDS)
+    assert not validation & set(range(FINAL_EVAL_SEED, FINAL_EVAL_SEED + n_max))
+    assert max(validation) < TRAIN_SEED_BASE
+    assert list(validation_seeds(3)) == [
+        VALIDATION_SEEDS[0],
+        VALIDATION_SEEDS[1],
+        VALIDATION_SEEDS[2],
+    ]
+    with pytest.raises(ValueError, match=f"1 to {n_max} episodes, got {n_max + 1}"):
+        validation_seeds(n_max + 1)
+    with pytest.raises(ValueError, match="eval_episodes must be in"):
+        TrainConfig(eval_episodes=0)

@@ -11,6 +11,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 import agents
 from agents.envs import make_env
+from agents.manifest import write_manifest
 from agents.registry import load_agent
 from agents.ship import ship
 from agents.train import train
@@ -70,6 +71,20 @@ def test_shipped_metadata_says_how_it_was_made(shipped):
     ):
         assert key in meta
     assert meta["heldout_evaluation"]["scenario"] == "pitch-hybrid"
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["facts"]["normalize"] is True and manifest["facts"]["residual"] is None
+    assert set(manifest["files"]) == {"model.zip", "vecnormalize.pkl", "metadata.json"}
+
+
+def test_shipping_again_replaces_the_whole_folder(shipped, tmp_path):
+    run_dir, folder = shipped
+    dest = tmp_path / "trained"
+    ship(run_dir, "again", which="final", dest=dest)
+    (dest / "again" / "stale.txt").write_text("left by an earlier agent of this name")
+    ship(run_dir, "again", which="final", dest=dest)
+    assert not (dest / "again" / "stale.txt").exists()
+    assert sorted(p.name for p in dest.iterdir()) == ["again"]  # no staging folder left
+    load_agent(dest / "again")
 
 
 def test_unknown_name_lists_the_valid_names():
@@ -82,12 +97,17 @@ def test_damaged_model_file_fails_clearly(shipped, tmp_path):
     broken = tmp_path / "broken"
     shutil.copytree(folder, broken)
     (broken / "model.zip").write_bytes(b"not a zip file at all")
+    with pytest.raises(ValueError, match=r"model\.zip \(model\) is not the file shipped"):
+        load_agent(broken)
+    # Even with a manifest written over the damaged file, it does not load as a model.
+    write_manifest(broken)
     with pytest.raises(ValueError, match="not a readable stable-baselines3 ppo model"):
         load_agent(broken)
     truncated = tmp_path / "truncated"
     shutil.copytree(folder, truncated)
     data = (folder / "model.zip").read_bytes()
     (truncated / "model.zip").write_bytes(data[: len(data) // 2])
+    write_manifest(truncated)
     with pytest.raises(ValueError, match="not a readable"):
         load_agent(truncated)
 
@@ -99,6 +119,7 @@ def test_agent_for_another_observation_space_is_refused(shipped, tmp_path):
     meta = json.loads((relabelled / "metadata.json").read_text())
     meta["observation_labels"] = meta["observation_labels"][:-1]
     (relabelled / "metadata.json").write_text(json.dumps(meta))
+    write_manifest(relabelled)  # a consistent unit, made for another observation space
     with pytest.raises(ValueError, match="another observation space"):
         load_agent(relabelled)
     # A model whose network takes another shape (Pendulum's 3 entries), whatever the metadata says.
@@ -108,7 +129,9 @@ def test_agent_for_another_observation_space_is_refused(shipped, tmp_path):
     meta["observation_labels"] = json.loads((folder / "metadata.json").read_text())[
         "observation_labels"
     ]
+    meta["normalize"] = None
     (other / "metadata.json").write_text(json.dumps(meta))
+    write_manifest(other)
     with pytest.raises(ValueError, match=r"another observation space: shape \(3,\)"):
         load_agent(other)
 
