@@ -153,9 +153,15 @@ class Checkpoints(BaseCallback):
     """
 
     def __init__(
-        self, every: int, folder: Path, clock: RunClock, selection: Path | None, keep: int = 2
+        self,
+        every: int,
+        folder: Path,
+        clock: RunClock,
+        selection: Path | None,
+        keep: int = 2,
+        verbose: int = 0,
     ):
-        super().__init__()
+        super().__init__(verbose)
         self.every = int(every)
         self.folder = Path(folder)
         self.clock = clock

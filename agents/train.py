@@ -129,7 +129,7 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
 
     every = checkpoint_every(config.checkpoint_freq, total, rollout_steps(model))
     print(f"{run_dir}: a checkpoint every {every} steps", flush=True)
-    checkpoints = Checkpoints(every, ckpt_dir, clock, selection=best_dir)
+    checkpoints = Checkpoints(every, ckpt_dir, clock, selection=best_dir, verbose=config.verbose)
     callbacks = [checkpoints]
     if config.eval_freq > 0:
         best_dir.mkdir(exist_ok=True)

@@ -73,7 +73,9 @@ def test_shipped_metadata_says_how_it_was_made(shipped):
     assert meta["heldout_evaluation"]["scenario"] == "pitch-hybrid"
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["facts"]["normalize"] is True and manifest["facts"]["residual"] is None
-    assert set(manifest["files"]) == {"model.zip", "vecnormalize.pkl", "metadata.json"}
+    roles = {name: entry["role"] for name, entry in manifest["files"].items()}
+    assert {"model.zip": "model", "vecnormalize.pkl": "normalizer"}.items() <= roles.items()
+    assert set(roles) == {p.name for p in folder.iterdir()} - {"manifest.json"}
 
 
 def test_shipping_again_replaces_the_whole_folder(shipped, tmp_path):

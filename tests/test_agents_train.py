@@ -1,4 +1,4 @@
-"""Smoke runs of every algorithm through train(), and resuming an interrupted run."""
+"""Smoke runs of every algorithm through train(), resuming a run, selecting on validation data."""
 
 import json
 import pickle
@@ -26,7 +26,8 @@ def test_smoke_each_algorithm(tmp_path, algo):
     assert (run_dir / "best" / "best_model.zip").exists()
     assert (run_dir / "best" / "vecnormalize.pkl").exists()
     assert (run_dir / "eval_curve.csv").read_text().count("\n") >= 2  # header + evaluations
-    assert any((run_dir / "tb").glob("**/events.out.tfevents.*"))
+    assert any((run_dir / "tb").glob("attempt_01_from_0/events.out.tfevents.*"))
+    assert meta["validation"] == {"scenario": "train", "seeds": [10_000, 10_001]}
 
 
 @pytest.mark.parametrize("controller", ["integral-stand-in", "repaired-hybrid-ndi"])
@@ -48,17 +49,16 @@ def test_smoke_residual(tmp_path, monkeypatch, controller):
         assert meta["final_evaluation"]["best"]["n_terminated"] == 0
 
 
-def _checkpoint(run_dir, kind, steps):
-    with open(run_dir / "checkpoints" / f"rl_model_{kind}{steps}_steps.pkl", "rb") as f:
+def _checkpoint(run_dir, steps, name):
+    with open(run_dir / "checkpoints" / f"steps_{steps:012d}" / name, "rb") as f:
         return pickle.load(f)
 
 
 def test_interrupted_sac_run_resumes_from_its_checkpoint(tmp_path, capsys):
-    # Two checkpoints' worth (128 and 256 steps), then the same command with more steps.
     config = small_config(tmp_path, "sac", n_envs=1, timesteps=256)
     run_dir = train(config)
-    # stable-baselines3 checkpoints in on_step, before that step's transition enters the buffer.
-    assert _checkpoint(run_dir, "replay_buffer_", 256).pos == 255
+    # Checkpoints fall where a rollout starts, after the update: every transition is stored.
+    assert _checkpoint(run_dir, 256, "replay_buffer.pkl").pos == 256
     capsys.readouterr()
     config.timesteps = 384
     train(config)
@@ -66,10 +66,10 @@ def test_interrupted_sac_run_resumes_from_its_checkpoint(tmp_path, capsys):
     meta = json.loads((run_dir / "metadata.json").read_text())
     assert meta["timesteps"] == 384
     # Restored, not restarted: the buffer and the normalization statistics hold all the steps.
-    assert _checkpoint(run_dir, "replay_buffer_", 384).pos == 255 + 127  # a restart: 127
-    stats = _checkpoint(run_dir, "vecnormalize_", 384)
+    assert _checkpoint(run_dir, 384, "replay_buffer.pkl").pos == 384  # a restart: 128
+    stats = _checkpoint(run_dir, 384, "vecnormalize.pkl")
     assert stats.obs_rms.count > 384  # a restart would have seen only the last 128 steps
-    assert not (run_dir / "checkpoints" / "rl_model_128_steps.zip").exists()  # keeps the last 2
+    assert len(list((run_dir / "checkpoints").iterdir())) == 2  # keeps the last 2
 
 
 def test_resume_loads_the_checkpointed_model(tmp_path):
@@ -77,7 +77,7 @@ def test_resume_loads_the_checkpointed_model(tmp_path):
 
     config = small_config(tmp_path, "ppo")
     run_dir = train(config)
-    ckpt = PPO.load(run_dir / "checkpoints" / "rl_model_256_steps.zip", device="cpu")
+    ckpt = PPO.load(run_dir / "checkpoints" / "steps_000000000256" / "model.zip", device="cpu")
     train(config)  # nothing left to learn: the final model is the checkpoint
     final = PPO.load(run_dir / "final_model.zip", device="cpu")
     for a, b in zip(ckpt.policy.parameters(), final.policy.parameters()):
@@ -90,3 +90,30 @@ def test_resume_refuses_other_settings(tmp_path):
     config.residual_scale = 0.5
     with pytest.raises(ValueError, match="residual_scale"):
         train(config)
+
+
+def test_selection_sees_only_the_validation_set(tmp_path, monkeypatch):
+    import agents.evaluate
+    import agents.train
+    from agents.config import FINAL_EVAL_SEED, VALIDATION_SCENARIO, VALIDATION_SEEDS
+
+    evaluated, eval_envs = [], []
+    evaluate, make_env = agents.evaluate.evaluate, agents.train.make_env
+
+    def recording_evaluate(policy, scenario, seeds, env_kwargs=None):
+        evaluated.append((scenario, list(seeds)))
+        return evaluate(policy, scenario, seeds, env_kwargs)
+
+    def recording_make_env(n_envs, scenario, **kwargs):
+        if kwargs.get("eval_seeds") is not None:
+            eval_envs.append((scenario, kwargs["eval_seeds"], n_envs))
+        return make_env(n_envs, scenario, **kwargs)
+
+    monkeypatch.setattr(agents.evaluate, "evaluate", recording_evaluate)
+    monkeypatch.setattr(agents.train, "make_env", recording_make_env)
+    train(small_config(tmp_path, "ppo", eval_freq=128))
+    assert eval_envs == [(VALIDATION_SCENARIO, VALIDATION_SEEDS[0], 2)]  # EvalCallback's returns
+    selection = [(sc, seeds) for sc, seeds in evaluated if seeds[0] != FINAL_EVAL_SEED]
+    assert len(selection) == 2  # the validations at 128 and 256 steps
+    for scenario, seeds in selection:
+        assert scenario == VALIDATION_SCENARIO and set(seeds) <= set(VALIDATION_SEEDS)
