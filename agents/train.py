@@ -196,10 +196,11 @@ def _check_same_run(path: Path, config: TrainConfig) -> None:
 
 def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
     """Everything needed to say what made the run, and how it did on held-out seeds."""
+    from agents.evaluate import evaluate
     from agents.registry import load_run_policy
 
     seeds = list(range(FINAL_EVAL_SEED, FINAL_EVAL_SEED + config.eval_episodes))
-    from agents.evaluate import evaluate
+    validation = validation_seeds(config.eval_episodes)
 
     final_eval = {}
     for which in ("best", "final"):
@@ -227,13 +228,7 @@ def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
         "observation_labels": list(OBSERVATION_LABELS),
         "observation_shape": list(model.observation_space.shape),
         "train_seeds": f"{TRAIN_SEED_BASE + 1000 * config.seed} + i",
-        "validation": {
-            "scenario": VALIDATION_SCENARIO,
-            "seeds": [
-                validation_seeds(config.eval_episodes)[0],
-                validation_seeds(config.eval_episodes)[-1],
-            ],
-        },
+        "validation": {"scenario": VALIDATION_SCENARIO, "seeds": [validation[0], validation[-1]]},
         "final_evaluation": final_eval,
         "versions": _versions(),
     }
