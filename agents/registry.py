@@ -22,7 +22,8 @@ TRAINED_DIR = Path(__file__).parent / "trained"
 def list_agents() -> list[str]:
     """Names of the shipped agents: folders of ``agents/trained`` holding any part of an agent.
 
-    A folder with a part missing is listed, so that loading it names what is missing.
+    A folder with a part missing is listed, so that loading it names what is missing; hidden
+    folders (``hfv-train ship`` assembles an agent in one) are not.
     """
     from agents.manifest import MANIFEST, ROLES
 
@@ -30,7 +31,9 @@ def list_agents() -> list[str]:
         return []
     parts = (MANIFEST, *ROLES)
     return sorted(
-        p.name for p in TRAINED_DIR.iterdir() if any((p / part).is_file() for part in parts)
+        p.name
+        for p in TRAINED_DIR.iterdir()
+        if not p.name.startswith(".") and any((p / part).is_file() for part in parts)
     )
 
 

@@ -129,6 +129,7 @@ def test_a_shipped_agent_name_with_a_missing_part_names_the_part(tmp_path, monke
     trained = tmp_path / "trained"
     _copy("td3", trained)
     (trained / "td3" / "model.zip").unlink()
+    shutil.copytree(TRAINED_DIR / "sac", trained / ".sac.shipping.1")  # being assembled
     monkeypatch.setattr("agents.registry.TRAINED_DIR", trained)
     assert agents.list_agents() == ["td3"]
     with pytest.raises(FileNotFoundError, match=r"model\.zip \(model\) is missing"):
