@@ -11,7 +11,7 @@ environment's nominal design model and its own gains (:mod:`baselines.gains`)::
     action, state = controller.predict(obs)
 
 The paper's controllers (eqs 29-77, :mod:`baselines.ndi`): ``ndi-nominal``, ``ndi-adaptive``,
-``ndi-smo``, ``ndi-hybrid``; none of them controls theta (``design/model.md`` 4.1). A repair that
+``ndi-smo``, ``ndi-hybrid``; none of them controls theta (``docs/model.md`` 4.1). A repair that
 does, labelled so everywhere: ``repaired-hybrid-ndi`` (:mod:`baselines.repaired`). Textbook
 baselines: ``lqr-integral`` (:mod:`baselines.lqr`) and ``pid-cascade`` (:mod:`baselines.pid`).
 """

@@ -6,7 +6,7 @@ responds to ``u`` as the nominal model does (matching conditions, eqs 41-42:
 ``A = A_p + B_p Theta1*``, ``B = B_p Theta2*``). The inertia scales the whole q row of the plant
 by ``Iy0 / Iy``, so ``Theta2* ~ Iy / Iy0`` and ``Theta1* ~ (Iy / Iy0 - 1) A_q / B_q``.
 
-Deviations from the printed equations, each forced by them (``design/model.md`` 4.4):
+Deviations from the printed equations, each forced by them (``docs/model.md`` 4.4):
 
 - Reference model. Eq 49 needs a Hurwitz reference model, and the nominal NDI closed loop
   ``A_cl = (I - B B+) A - B B+ (K + K_hvs)`` has an eigenvalue at 0 (theta). The reference model

@@ -203,7 +203,7 @@ class LQRGains:
 
     State ``[alpha, q, theta - theta_c, zeta]`` (rad, rad/s, rad, rad s), input delta_e (rad).
     Only theta and its integral are weighted. R sets the fast closed-loop pair at
-    -44.7 +- 46.3j rad/s (``design/findings.md``: near -46 +- 45j works at this step; R = 1e-3
+    -44.7 +- 46.3j rad/s (``docs/model.md`` 6: near -46 +- 45j works at dt = 0.01 s; R = 1e-3
     puts it at -79 +- 83j and saturates longer); the integral weight 300 moves the integrator pole
     to -17 rad/s for disturbance rejection (theta IAE on pitch-hybrid, seeds 0-2: weight 10 gave
     0.0101 rad s, 100 gave 0.0050, 300 gave 0.0037). With the reference on the error

@@ -16,7 +16,7 @@ Anti-windup: conditional integration. The integrator is frozen on a step where t
 command saturates and integrating would push it further into the limit.
 
 The weights (:class:`baselines.gains.LQRGains`) put the fast closed-loop pair near
-``-46 +- 45j`` rad/s, which ``design/findings.md`` found to work at this step. The setpoint weight
+``-46 +- 45j`` rad/s, which ``docs/model.md`` 6 found to work at dt = 0.01 s. The setpoint weight
 ``b`` leaves the regulator (and its poles) unchanged and only scales how the command enters the
 proportional path: with ``b = 1`` the integrator's zero overshoots a step by 18 %. The initial
 command of a 3.27 deg step still meets the 10 deg limit for a step or two, which the anti-windup

@@ -15,7 +15,7 @@ Deviations common to all four:
   ``B+ = B^T / (B^T B)`` is used, as eq 58 does. Its third entry is 0, so the theta error never
   reaches the elevator: the nominal NDI is in effect a pitch-rate damper (``qdot ~ -w_q q``), its
   closed loop ``(I - B B+) A - B B+ K`` has an eigenvalue at 0, and theta is not controlled
-  (``design/model.md`` 4.1). The tests pin this.
+  (``docs/model.md`` 4.1). The tests pin this.
 - ``e = x - x_c`` over all three states (eq 31), from the measured state and the references of
   the observation; on a channel the task does not track the reference is 0, so that channel is
   regulated to trim. ``xdot_c = 0`` (piecewise-constant commands, as the paper says).
@@ -26,7 +26,7 @@ Deviations common to all four:
 On the paper's references (``paper-nominal``) the closed loop settles at an equilibrium with
 ``q = q_ss != 0``: alpha ends near 0.03 deg instead of 4 deg and theta ramps at ``q_ss`` (about
 0.09 deg/s at full morph), because one elevator cannot hold alpha_c and theta_c together
-(``design/model.md`` 4.2). The reproduced figure is pinned in ``tests/test_baselines_structure.py``.
+(``docs/model.md`` 4.2). The reproduced figure is pinned in ``tests/test_baselines_structure.py``.
 
 Measured (seeds 0-9; theta IAE in rad s over 20 s): on ``paper-hybrid`` nominal 2.47, adaptive
 0.75, sliding-mode 1.02, hybrid 0.96, each with alpha IAE 1.35-1.37 (alpha stays near 0, not at

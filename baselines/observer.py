@@ -1,7 +1,7 @@
 """The sliding-mode disturbance observer of eqs 59-75, stepped at the control rate.
 
 Continuous form (eq 59, with the observer's switching term written ``v_s``, not ``v``: the paper
-uses ``v`` for both it and the NDI's virtual control, ``design/model.md`` 4.5)::
+uses ``v`` for both it and the NDI's virtual control, ``docs/model.md`` 4.5)::
 
     s = x - z,    zdot = (B + B_VS) u - v_s,    d_hat = -(v_s + (A + A_VS) x)        (eqs 59, 75)
     v_s,i = -(phi_i + k_i dS) sign(s_i)        or  -(phi_i + k_i dS) tanh(s_i / eps_i)  (eqs 60-66)

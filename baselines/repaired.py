@@ -1,6 +1,6 @@
 """REPAIR: a hybrid NDI that inverts the theta channel (not one of the paper's controllers).
 
-The paper's NDI cannot control theta (B+ has a zero third entry, ``design/model.md`` 4.1). This
+The paper's NDI cannot control theta (B+ has a zero third entry, ``docs/model.md`` 4.1). This
 repair inverts the pitch angle instead, through its relative degree two::
 
     thetadot   = q + d_3                                            (row 3 of eq 57)

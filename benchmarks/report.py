@@ -387,7 +387,7 @@ def paired_markdown(paired: pd.DataFrame, scenario: str = HEADLINE_SCENARIO) -> 
 
 WHY_TABLE4_DIFFERS = """\
 Our figures are not expected to match Table 4, and nothing was tuned toward it. The reasons are in
-`design/model.md`, section 4:
+`docs/model.md`, section 4:
 
 - The paper's references (alpha_c = 4 deg, q_c = 0, theta_c = 3.27 deg) are jointly infeasible with
   one elevator: any equilibrium has q = 0, which forces alpha = 0 (or an uncontrollable plant). One

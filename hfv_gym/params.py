@@ -5,8 +5,8 @@ records; a variant is made with :func:`make_params` (or ``dataclasses.replace``)
 
 The aerodynamic coefficients are an ASSUMPTION: the paper's Table 1 is missing. They are the NASA
 winged-cone curve fits (as used by Wang and Stengel, 2000) at Mach 15 and alpha = 3.25 deg, with a
-small hypothetical ``Cm_alphadot`` so that every term of eq 3 is live (``design/model.md``,
-section 2).
+small hypothetical ``Cm_alphadot`` so that every term of eq 3 is live (``docs/model.md``,
+section 2.3).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ action ``a`` and previous action ``a_prev``::
 so ``r <= 1``, and ``r >= -(W_ACTION + 4 W_SLEW)``. The tracking part is never negative, so ending
 an episode early (loss of control) only forfeits reward: crashing is never attractive, and no
 termination penalty is needed. The sharp term rewards precision, the wide one gives a gradient
-far from the reference (``design/findings.md``).
+far from the reference (``docs/model.md`` section 6).
 """
 
 from __future__ import annotations

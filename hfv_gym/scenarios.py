@@ -12,7 +12,7 @@ Paper scenarios (section IV):
   nominal inertia, no disturbance, references alpha_c = 4 deg, q_c = 0, theta_c = 3.27 deg, x0 = 0.
 - ``paper-hybrid``: IV-B. Adds the inertia draw of eq 81 (dIy = 0.2) and the disturbance of eq 82.
 
-The paper's three references are jointly infeasible with one elevator (``design/model.md`` 4.2), so
+The paper's three references are jointly infeasible with one elevator (``docs/model.md`` 4.2), so
 two feasible tasks with the same conditions track theta alone (alpha and q free):
 ``pitch-nominal`` and ``pitch-hybrid``. ``train`` is a randomized distribution for learning and
 ``heldout`` a distribution with wider or shifted ranges, never trained on.

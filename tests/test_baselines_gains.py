@@ -144,7 +144,7 @@ def test_harmonic_gain_that_turns_a_gain_negative_is_rejected(design):
 
 
 def test_lqr_poles_sit_where_the_gains_record_says(design):
-    """Fast pair near -46 +- 45j rad/s at every design point (design/findings.md)."""
+    """Fast pair near -46 +- 45j rad/s at every design point (docs/model.md section 6)."""
     c = LQRIntegral(design)
     for poles in c.continuous_poles():
         fast = poles[np.argmax(np.abs(poles.imag))]

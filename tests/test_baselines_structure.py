@@ -1,4 +1,4 @@
-"""Structural facts of the paper's NDI (``design/model.md`` section 4), pinned as tests."""
+"""Structural facts of the paper's NDI (``docs/model.md`` section 4), pinned as tests."""
 
 from __future__ import annotations
 

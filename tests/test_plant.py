@@ -1,4 +1,4 @@
-"""Analytic layer: coefficients, matrices and eigenvalues against design/model.md section 2."""
+"""Analytic layer: coefficients, matrices and eigenvalues against docs/model.md section 2.4."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ import pytest
 from hfv_gym import dynamic_coefficients, flight_path_angle, linear_model, make_params, outputs
 from hfv_gym.plant import normal_overload
 
-EXPECTED_TABLE2 = {  # model.md section 2, table2 preset, dS = 0, nominal inertia
+EXPECTED_TABLE2 = {  # docs/model.md section 2.4, table2 preset, dS = 0, nominal inertia
     "Y_alpha": 2.879,
     "Y_delta_e": 0.1397,
     "M_alpha": 48.78,
