@@ -5,7 +5,7 @@ evaluation) and ``eval_curve.csv`` (when its best model was found). ``--compare 
 paired comparison with the repaired hybrid NDI on ``pitch-hybrid`` seeds 0..N-1, the
 benchmark's seeds: per-seed differences of theta IAE, their median and a 95 % bootstrap
 interval of that median (the benchmark, ``hfv-bench run``, is the reference for the full set of
-metrics; this is the quick check of issue 5's quality aim).
+metrics; this is the quick check of an agent against the repair).
 """
 
 from __future__ import annotations

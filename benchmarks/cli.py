@@ -2,7 +2,7 @@
 
 hfv-bench run --quick                      # every classical controller and shipped agent
 hfv-bench run --policies ndi-hybrid,repaired-hybrid-ndi --workers 2 --out results/mine
-hfv-bench run --ray local                  # the same units as Ray tasks (issue 7)
+hfv-bench run --ray local                  # the same units as Ray tasks
 hfv-bench perf --json perf.json            # the speed figures of every layer, one run
 hfv-bench report results/quick             # re-render report.md and figures, no re-run
 """
@@ -95,7 +95,7 @@ def cmd_run(args) -> int:
     reused = sum(store.check(u) == "ok" for u in units)
     tic = time.perf_counter()
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-    if args.ray:  # issue 7: the same units as Ray tasks (benchmarks.ray_executor)
+    if args.ray:  # the same units as Ray tasks (benchmarks.ray_executor)
         from benchmarks.ray_executor import make_executor as ray_executor
 
         executor = ray_executor(args.workers, args.ray)
@@ -185,7 +185,7 @@ def cmd_report(args) -> int:
 
 
 PERF_SOURCES = (
-    ("benchmarks.perf", "env_figures"),  # the environment (issue 2)
+    ("benchmarks.perf", "env_figures"),  # the environment
     ("baselines.perf", "controller_latency_figures"),  # controllers
     ("agents.perf", "ppo_throughput_figures"),  # training
     ("benchmarks.view", "logging_figures"),  # rerun logging

@@ -33,7 +33,7 @@ from hfv_gym.vector_env import HFVVectorEnv, default_threads
 Record = dict
 
 
-record = perf_record  # the shared format (hfv_gym.perf_record), under its old name
+record = perf_record  # hfv_gym.perf_record, by the short name the benchmark modules use
 
 
 def _single_step_us(make: Callable[[], gym.Env], n_steps: int) -> float:

@@ -461,7 +461,7 @@ def provenance_lines(meta: dict) -> list[str]:
 
 
 def training_seed_section(df: pd.DataFrame) -> list[str]:
-    """Two-level intervals for agents trained with several seeds (``<stem>_s<seed>``, issue 7)."""
+    """Two-level intervals for agents trained with several seeds (``<stem>_s<seed>``)."""
     from benchmarks import seed_stats
 
     groups = seed_stats.by_training_seed(df, HEADLINE_SCENARIO, "theta", "iae")

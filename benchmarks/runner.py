@@ -4,7 +4,7 @@ A :class:`Unit` is one policy on one or more (scenario, seed chunk) cells. :func
 pure function of it: it builds the policy on the scenario's design model, runs the cells through
 :func:`benchmarks.rollout.rollout_batch` and returns the tidy metric rows (and, for traced cells,
 the first seed's time series). Nothing else is shared, so any executor can run units anywhere:
-:class:`SerialExecutor`, :class:`ProcessExecutor` (local processes), or a Ray executor (issue 7)
+:class:`SerialExecutor`, :class:`ProcessExecutor` (local processes), or a Ray executor
 with the same ``imap(fn, items)`` method.
 
 :class:`ResultStore` persists each unit's result as ``units/<unit id>.npz``, written atomically

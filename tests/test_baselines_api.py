@@ -152,9 +152,9 @@ def test_evaluate_policy_runs_unchanged(name, design):
 
 @pytest.mark.parametrize("name", ["repaired-hybrid-ndi", "lqr-integral", "ndi-hybrid"])
 def test_evaluate_policy_on_native_sb3_vector_env(name):
-    """The lead's stable-baselines3 adapter of the native vector env (``hfv_gym.sb3``).
+    """The stable-baselines3 adapter of the native vector env (``hfv_gym.sb3``).
 
-    TODO(lead): this test is skipped until ``hfv_gym.sb3`` imports; it assumes the adapter
+    Skipped where ``hfv_gym.sb3`` cannot be imported; it uses the adapter
     class ``HFVSB3VecEnv(num_envs=..., **env_kwargs)`` with ``design_model()``.
     """
     sb3 = pytest.importorskip("hfv_gym.sb3")

@@ -41,7 +41,7 @@ class CountingExecutor(SerialExecutor):
         return super().imap(fn, items)
 
 
-def test_the_suites_hold_the_issue_scenarios_and_sweeps():
+def test_the_suites_hold_their_scenarios_and_sweeps():
     quick, full = get_suite("quick"), get_suite("full")
     for suite in (quick, full):
         keys = suite.keys()
