@@ -20,7 +20,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from agents.atomic import atomic_write
+from hfv_gym.util.atomic import atomic_write
 from agents.manifest import sha256
 
 PREFIX = "steps_"

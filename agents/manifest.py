@@ -18,7 +18,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from agents.atomic import atomic_write
+from hfv_gym.util.atomic import atomic_write
 
 MANIFEST = "manifest.json"
 METADATA = "metadata.json"

@@ -15,7 +15,7 @@ part's share of it), random actions on ``paper-hybrid`` as in ``perf``:
   arithmetic to speak of: what the memory alone costs at this N.
 
 Every figure is the best of ``rounds`` alternating rounds, like ``perf``'s, each on its own
-(so the parts of the whole step need not add up to its best exactly). Needs numba.
+(so the parts of the whole step need not add up to its best exactly).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 
+from hfv_gym.numba_tools import use_threads
 from hfv_gym.perf_record import perf_record
 from hfv_gym.vector_env import HFVVectorEnv
 
@@ -35,7 +36,7 @@ EPISODES = "episodes ended"  # per 1000 environment-steps: how often a new one m
 
 #: Lines cut from the pass's source for each ablation: (what is left out, substring of a line).
 ABLATIONS = (
-    ("the reward's exp", "math.exp(err * sharp)"),
+    ("the reward's exp", "math.exp(e * sharp)"),
     ("the info writes", "info[i,"),
     ("the observation writes", "obs[i,"),
 )
@@ -43,9 +44,9 @@ ABLATIONS = (
 
 def _ablated_source(source: str, cut: str) -> str:
     """``source`` with every statement containing ``cut`` replaced by ``pass`` (an ``exp`` term
-    by ``0.0``); raises if ``cut`` is not there (the pass changed: update ``ABLATIONS``)."""
+    by ``0.0``); raises if ``cut`` is not there (the step changed: update ``ABLATIONS``)."""
     if cut not in source:
-        raise ValueError(f"ablation {cut!r} not found in the compiled pass: update ABLATIONS")
+        raise ValueError(f"ablation {cut!r} not found in the compiled step: update ABLATIONS")
     if cut.startswith("math.exp"):
         return source.replace(cut, "0.0")
     lines = []
@@ -57,19 +58,23 @@ def _ablated_source(source: str, cut: str) -> str:
 
 
 def _compile_variants(threads: int) -> dict:
-    """The pass as shipped and its ablations, compiled alike (serial or parallel)."""
-    import numba as nb
+    """The pass as shipped and its ablations, compiled alike (serial or parallel): each
+    ablation is the step module's own source with one cut, run as a module of its own and
+    compiled without the on-disk cache."""
+    import types
 
-    from hfv_gym import compiled as kc
+    from hfv_gym import step
 
-    source = inspect.getsource(kc._advance_envs)
-    variants = {"the compiled pass": kc.advance_envs_threaded if threads > 1 else kc.advance_envs}
-    for left_out, cut in ABLATIONS:
-        namespace = dict(vars(kc))
-        exec(_ablated_source(source, cut), namespace)  # noqa: S102 - our own source, one cut
-        variants[f"the compiled pass without {left_out}"] = nb.njit(
-            error_model="numpy", parallel=threads > 1
-        )(namespace["_advance_envs"])
+    source = inspect.getsource(step).replace("cache=True", "cache=False").replace(
+        "import Batched, compiled", "import uncached_batched as Batched, uncached as compiled"
+    )
+    variants = {"the compiled pass": step.advance_envs_threaded if threads > 1 else
+                step.advance_envs}  # fmt: skip
+    for k, (left_out, cut) in enumerate(ABLATIONS):
+        module = types.ModuleType(f"hfv_gym._step_without_{k}")
+        exec(_ablated_source(source, cut), module.__dict__)  # noqa: S102 - our source, one cut
+        kernel = module.advance_envs_threaded if threads > 1 else module.advance_envs
+        variants[f"the compiled pass without {left_out}"] = kernel
     variants["a pass that only moves the step's bytes"] = _moving_pass(threads)
     return variants
 
@@ -77,19 +82,17 @@ def _compile_variants(threads: int) -> dict:
 def _moving_pass(threads: int):
     """A pass over the same arrays that reads each record's hot fields (the rows of ``E``), reads
     and writes the state and step counter, and writes every output, with no arithmetic to
-    speak of; called like :func:`hfv_gym.compiled.advance_envs`. The sizes are compile-time
+    speak of; called like :func:`hfv_gym.step.advance_envs`. The sizes are compile-time
     constants, as the real pass's are, so its loops unroll alike."""
     import numba as nb
 
-    from hfv_gym.compiled import N_INFO, N_S
-    from hfv_gym.observation import N_OBS
-    from hfv_gym.vector_env import EpisodeTable
+    from hfv_gym.layouts import EPISODE_HOT, INFO, OBSERVATION, STATE
 
-    hot = EpisodeTable.HOT  # the fields every step reads (the environment's E)
+    hot, n_s, n_obs, n_info = EPISODE_HOT, STATE.size, OBSERVATION.size, INFO.size
     quads = hot // 4
 
-    def moving(mode, a, mask, E, pool, S, K, flags, nkey, cfg, lay, obs, reward, term, trunc,
-               info):  # fmt: skip
+    def moving(mode, a, mask, E, pool, S, K, flags, nkey, cfg, obs, reward, term, trunc, info,
+               counts):  # fmt: skip
         for i in nb.prange(S.shape[1]):
             s0 = s1 = s2 = s3 = 0.0
             for q in range(quads):
@@ -100,36 +103,40 @@ def _moving_pass(threads: int):
             for f in range(4 * quads, hot):
                 s0 += E[f, i]
             s = (s0 + s1) + (s2 + s3) + a[i]
-            for r in range(N_S):
+            for r in range(n_s):
                 S[r, i] = S[r, i] * 0.5 + s
             K[0, i] += 1
-            for c in range(N_OBS):
-                obs[i, c] = S[c if c < N_S else c - N_S, i]
-            for c in range(N_INFO):
+            for c in range(n_obs):
+                obs[i, c] = S[c if c < n_s else c - n_s, i]
+            for c in range(n_info):
                 info[i, c] = S[c, i]
             reward[i] = s
             term[i] = s > 1e300
             trunc[i] = False
-        return 0, 0, 0, 0
+        counts[:] = 0
+        return 0
 
-    return nb.njit(error_model="numpy", parallel=threads > 1)(moving)
+    return nb.njit(error_model="numpy", parallel=threads > 1, _nrt=False)(moving)
 
 
 def _kernel_ns(venv: HFVVectorEnv, kernel, actions: np.ndarray) -> float:
     """ns per environment of ``kernel`` stepping ``venv``'s arrays through ``actions`` (the pool
     is not refilled: an environment that runs out replays its prefetched episodes)."""
-    kc = venv._kernels
+    from hfv_gym import step
+
     venv.reset(seed=0)
     out = venv._outputs()
+    counts = venv._counts_threaded if venv._threads > 1 else venv._counts
     args = (venv._no_mask, venv._E, venv._pool, venv._S, venv._K, venv._flags, venv._nkey,
-            venv._cfg, venv._lay, *out)  # fmt: skip
-    kernel(kc.MODE_STEP, actions[0], *args)  # compile outside the clock
+            venv._cfg, *out, counts)  # fmt: skip
+    kernel(step.MODE_STEP, actions[0], *args)  # compile outside the clock
     venv.reset(seed=0)
     tic = time.perf_counter()
     for a in actions:
-        if kernel(kc.MODE_STEP, a, *args)[1]:  # steps across the morph: integrate them
-            venv._morph_compiled()
-            kernel(kc.MODE_FINISH, a, *args)
+        kernel(step.MODE_STEP, a, *args)
+        if counts[:, 0].any():  # steps across the morph: integrate them
+            venv._morph()
+            kernel(step.MODE_FINISH, a, *args)
     return (time.perf_counter() - tic) / actions.size * 1e9
 
 
@@ -195,8 +202,6 @@ def cost_figures(ns=(1024, 8192), threads=(1, 2), rounds: int = 5, steps: int = 
         actions = rng.uniform(-1, 1, (steps, n, 1)).astype(np.float32)
         for t in threads:
             venv = HFVVectorEnv(num_envs=n, scenario=SCENARIO, num_threads=t)
-            if venv.backend != "numba":
-                raise ValueError("hfv-bench cost measures the compiled step: install numba")
             variants = _compile_variants(t)
             best: dict[str, float] = {}
             cartpole = np.inf
@@ -207,7 +212,7 @@ def cost_figures(ns=(1024, 8192), threads=(1, 2), rounds: int = 5, steps: int = 
                     best[part] = min(best.get(part, np.inf), ns_)
                 for name, kernel in variants.items():
                     if t > 1:
-                        venv._kernels.use_threads(t)
+                        use_threads(t)
                     ns_ = _kernel_ns(venv, kernel, actions[:, :, 0])
                     best[name] = min(best.get(name, np.inf), ns_)
                 cartpole_ns, cartpole_episodes = _cartpole(n, steps)

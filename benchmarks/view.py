@@ -41,12 +41,12 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from agents import provenance
 from benchmarks.rollout import Trajectory, rollout
 from hfv_gym.core import design_model, make_config
 from hfv_gym.params import PRESETS, VehicleParams
 from hfv_gym.plant import flight_path_angle, linear_model, normal_overload, outputs
 from hfv_gym.scenarios import get_scenario
+from hfv_gym.util.provenance import commit
 
 APP_ID = "hfv_gym"
 TIMELINE = "t"
@@ -470,7 +470,6 @@ def make_blueprint(trajectories: list[Trajectory]) -> rrb.Blueprint:
 # -- provenance ---------------------------------------------------------------------------------
 
 
-commit = provenance.commit  # one definition: agents.provenance
 
 
 def _provenance(trajectories, episode: int, command: str | None) -> str:

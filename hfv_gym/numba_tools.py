@@ -8,12 +8,22 @@ import types
 import numba as nb
 
 
-def compiled(func, name: str, **options):
+def compiled(func, name: str, cache: bool = True, **options):
     """``func`` compiled under its own ``name`` (numba caches by name: one entry per variant)."""
     f = types.FunctionType(func.__code__, func.__globals__, name)
     f.__qualname__ = name
     f.__doc__ = func.__doc__
-    return nb.njit(cache=True, **options)(f)
+    return nb.njit(cache=cache, **options)(f)
+
+
+def uncached(func, name: str, **options):
+    """:func:`compiled` without the on-disk cache (for code that has no source file)."""
+    return compiled(func, name, cache=False, **options)
+
+
+def uncached_batched(func, name: str, per_thread: int) -> Batched:
+    """:class:`Batched` without the on-disk cache."""
+    return Batched(func, name, per_thread, cache=False)
 
 
 class Batched:
@@ -21,9 +31,9 @@ class Batched:
     ``threads > 1`` when each thread gets at least ``per_thread`` items (the loop's iterations
     depend on their own items alone: both give the same results)."""
 
-    def __init__(self, func, name: str, per_thread: int):
-        self.serial = compiled(func, f"{name}_serial")
-        self.parallel = compiled(func, f"{name}_parallel", parallel=True)
+    def __init__(self, func, name: str, per_thread: int, cache: bool = True):
+        self.serial = compiled(func, f"{name}_serial", cache)
+        self.parallel = compiled(func, f"{name}_parallel", cache, parallel=True)
         self.per_thread = per_thread
 
     def __call__(self, n: int, threads: int, *args) -> None:

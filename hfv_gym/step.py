@@ -263,9 +263,8 @@ def observation(
                 e2 = err
         else:
             obs[i, _O.e_alpha + ch] = 0.0
-        obs[i, _O.alpha_rate + ch] = (
-            0.0 if at_reset else (x - S[_S.x_meas_prev + ch, i]) * rate_scale
-        )
+        rate = 0.0 if at_reset else (x - S[_S.x_meas_prev + ch, i]) * rate_scale
+        obs[i, _O.alpha_rate + ch] = rate
         S[_S.x_meas_prev + ch, i] = x
         obs[i, _O.tracked_alpha + ch] = tracked
     obs[i, _O.dS] = S[_S.dS, i] / dS_max

@@ -10,15 +10,13 @@ import pytest
 from benchmarks import step_cost
 from benchmarks.cli import main
 
-pytest.importorskip("hfv_gym.compiled", reason="numba is not installed")
-
 
 def test_every_ablation_still_cuts_something_from_the_compiled_pass():
     import inspect
 
-    from hfv_gym import compiled
+    from hfv_gym import step
 
-    source = inspect.getsource(compiled._advance_envs)
+    source = inspect.getsource(step)
     for _, cut in step_cost.ABLATIONS:
         assert step_cost._ablated_source(source, cut) != source
     with pytest.raises(ValueError, match="ABLATIONS"):

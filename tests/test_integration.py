@@ -8,7 +8,7 @@ from scipy.signal import place_poles
 
 from hfv_gym import SCENARIOS, linear_model, make_params
 from hfv_gym.env import HFVEnv
-from hfv_gym.integration import advance, advance_one, expm_batched
+from hfv_gym.integration import expm_batched
 from hfv_gym.scenarios import morph_area
 
 
@@ -19,6 +19,10 @@ def test_expm_batched_matches_scipy(scale):
     np.testing.assert_allclose(
         expm_batched(M), expected, rtol=1e-12, atol=1e-13 * np.abs(expected).max()
     )
+
+
+#: What the documentation claims: the exact step stays within this of a tight ODE solve (rad).
+ACCURACY = 2e-12
 
 
 def _feedback_gain():
@@ -61,20 +65,7 @@ def test_twenty_second_episode_matches_solve_ivp():
         assert not terminated
         worst = max(worst, float(np.abs(x_env - x_ref).max()))
     print("worst deviation from solve_ivp:", worst)
-    assert worst < 1e-7, worst
-
-
-def test_advance_is_bit_identical_for_any_batch_size_and_on_floats():
-    """The single and the vector environment must agree to the last bit (unstable plant)."""
-    rng = np.random.default_rng(0)
-    Phi, zu = rng.standard_normal((5, 6, 300)), rng.standard_normal((6, 300))
-    full = advance(Phi, zu)
-    for n in range(0, 300, 37):
-        np.testing.assert_array_equal(
-            advance(Phi[:, :, n : n + 1], zu[:, n : n + 1])[:, 0], full[:, n]
-        )
-        floats = advance_one(Phi[:, :, n].tolist(), zu[:5, n].tolist(), float(zu[5, n]))
-        np.testing.assert_array_equal(np.array(floats), full[:, n])
+    assert worst < ACCURACY, worst
 
 
 def test_expm_batched_does_not_depend_on_the_rest_of_the_stack():
