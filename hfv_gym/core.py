@@ -47,7 +47,11 @@ class EnvConfig:
             raise ValueError(
                 f"the scenario's duration {self.scenario.duration} s is shorter than dt = {self.dt}"
             )
-        A, B = linear_model(self.params, self.params.dS_max)
+        try:
+            A, B = linear_model(self.params, self.params.dS_max)
+        except (OverflowError, FloatingPointError) as err:
+            raise ValueError(f"params give a plant out of floating-point range ({err}): "
+                             f"{self.params!r}") from err  # fmt: skip
         if not (np.isfinite(A).all() and np.isfinite(B).all()):
             raise ValueError(f"params give a non-finite plant (A = {A.tolist()}): {self.params!r}")
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass
 
 #: Speed of sound used for the paper's "7 Ma" (m/s).
@@ -47,6 +48,13 @@ class VehicleParams:
     Cm_q: float = -0.1168  # pitch damping, per (q b / V)
 
     def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise ValueError(
+                    f"VehicleParams.{field.name} must be a real number, got "
+                    f"{type(value).__name__} {value!r}"
+                )
         for name in ("m", "Iy0", "S", "dS_max", "b", "V", "rho", "g"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

@@ -347,7 +347,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         out = self._outputs()
         bad, pending, done, starving = self._advance(kernel.MODE_STEP, self._no_mask, *out, a)
         if bad:
-            raise ValueError(f"actions must be finite, got {a[bad - 1]!r} at index {bad - 1}")
+            raise ValueError(
+                f"actions must be finite, got {float(a[bad - 1])!r} at index {bad - 1}"
+            )
         if pending:
             self._morph()
             done += self._advance(kernel.MODE_FINISH, self._no_mask, *out)[2]
