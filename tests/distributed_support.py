@@ -40,7 +40,7 @@ def crash_once_mid_run(job):
         marker.write_text("the first attempt died here\n")
         from agents.callbacks import Checkpoints
 
-        on_step = Checkpoints._on_step
+        on_step = Checkpoints._on_rollout_start
 
         def on_step_then_die(self):
             keep_going = on_step(self)
@@ -48,7 +48,7 @@ def crash_once_mid_run(job):
                 os._exit(1)  # no exception, no cleanup: as if the worker were killed
             return keep_going
 
-        Checkpoints._on_step = on_step_then_die  # this process only: it is about to die
+        Checkpoints._on_rollout_start = on_step_then_die  # this process only: it is about to die
     return run_job(job)
 
 

@@ -22,7 +22,8 @@ def test_smoke_each_algorithm(tmp_path, algo):
     assert meta["commit"] and meta["wall_seconds"] > 0
     best = meta["final_evaluation"]["best"]
     assert best["n_episodes"] == 2 and best["seeds"] == [20_000, 20_001]
-    assert np.isfinite(best["theta_iae_median"]) and best["theta_iae_median"] > 0
+    # A few hundred steps of training need not hold control: a lost episode scores inf.
+    assert best["theta_iae_median"] > 0 and not np.isnan(best["theta_iae_median"])
     assert (run_dir / "best" / "best_model.zip").exists()
     assert (run_dir / "best" / "vecnormalize.pkl").exists()
     assert (run_dir / "eval_curve.csv").read_text().count("\n") >= 2  # header + evaluations

@@ -5,6 +5,7 @@ import json
 import pandas as pd
 import pytest
 
+from agents.manifest import write_manifest
 from benchmarks.cli import main
 
 POLICIES = "repaired-hybrid-ndi,ndi-nominal"
@@ -80,7 +81,16 @@ def test_an_agent_for_another_observation_space_fails_with_a_message(tmp_path, c
     folder = tmp_path / "old-agent"
     folder.mkdir()
     (folder / "model.zip").write_bytes(b"x")
-    (folder / "metadata.json").write_text('{"algo": "ppo", "observation_labels": ["alpha", "q"]}')
+    meta = {
+        "algo": "ppo",
+        "seed": 0,
+        "normalize": None,
+        "residual": None,
+        "observation_labels": ["alpha", "q"],
+        "observation_shape": [2],
+    }
+    (folder / "metadata.json").write_text(json.dumps(meta))
+    write_manifest(folder)  # a well-formed agent, only for another observation space
     assert main(["run", "--quick", "--policies", str(folder), "--out", str(tmp_path / "r")]) == 2
     assert "another observation space" in capsys.readouterr().err
 
@@ -131,8 +141,16 @@ def test_a_saved_agent_runs_on_worker_processes_without_hanging(tmp_path):
     PPO("MlpPolicy", venv, n_steps=8, batch_size=16, seed=0, device="cpu").save(
         folder / "model.zip"
     )
-    meta = {"algo": "ppo", "observation_labels": list(OBSERVATION_LABELS)}
+    meta = {
+        "algo": "ppo",
+        "seed": 0,
+        "normalize": None,
+        "residual": None,
+        "observation_labels": list(OBSERVATION_LABELS),
+        "observation_shape": [len(OBSERVATION_LABELS)],
+    }
     (folder / "metadata.json").write_text(json.dumps(meta))
+    write_manifest(folder)
     out = tmp_path / "results"
     argv = ["run", "--quick", "--scenarios", "pitch-hybrid,paper-hybrid", "--workers", "2"]
     argv += ["--policies", f"{folder},pid-cascade"]

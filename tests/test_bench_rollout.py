@@ -1,10 +1,12 @@
 """The evaluator: common random numbers across policies, lockstep batches, policy lookup."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
 
+from agents.manifest import write_manifest
 from benchmarks.policies import make_policy, valid_names
 from benchmarks.rollout import rollout, rollout_batch
 from hfv_gym.core import design_model, make_config
@@ -82,7 +84,16 @@ def test_an_agent_for_another_observation_space_is_refused(tmp_path):
     folder = tmp_path / "old-agent"
     folder.mkdir()
     (folder / "model.zip").write_bytes(b"not read: the labels are checked first")
-    (folder / "metadata.json").write_text('{"algo": "ppo", "observation_labels": ["x", "y"]}')
+    meta = {
+        "algo": "ppo",
+        "seed": 0,
+        "normalize": None,
+        "residual": None,
+        "observation_labels": ["x", "y"],
+        "observation_shape": [2],
+    }
+    (folder / "metadata.json").write_text(json.dumps(meta))
+    write_manifest(folder)  # a well-formed agent, only for another observation space
     with pytest.raises(ValueError, match="another observation space"):
         policy(str(folder))
 
