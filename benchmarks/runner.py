@@ -1,7 +1,7 @@
 """Units of work, the pure unit runner, pluggable executors and the resumable results store.
 
 A :class:`Unit` is one policy on one or more (scenario, seed chunk) cells. :func:`run_unit` is a
-pure function of it: it builds the policy on the scenario's design model, runs the cells through
+pure function of it: it builds the policy on each cell's design model, runs the cells through
 :func:`benchmarks.rollout.rollout_batch` and returns the tidy metric rows (and, for traced cells,
 the first seed's time series). Nothing else is shared, so any executor can run units anywhere:
 the executors of :mod:`hfv_gym.util.executors` (in this process, local worker processes, Ray
@@ -11,8 +11,10 @@ tasks: :func:`make_executor`).
 (a temporary file, then ``os.replace``), and records its sha256 in ``manifest.json`` (also
 replaced atomically). On a rerun a unit whose file is present and matches its checksum is
 skipped; a missing, unlisted, unreadable or mismatching file is reported and recomputed, never
-used. A unit's definition includes a fingerprint of the source code and the shipped agents
-(:func:`source_fingerprint`), so after an edit nothing is resumed from results of other code.
+used. A manifest that is not ``{"units": {...}}`` is refused with a ValueError naming it
+(:func:`read_manifest`). A unit's definition includes a fingerprint of the source code and the
+shipped agents (:func:`source_fingerprint`), so after an edit nothing is resumed from results of
+other code.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from benchmarks.metrics import trajectory_rows
 from benchmarks.policies import make_policy
 from benchmarks.rollout import rollout_batch
 from benchmarks.suite import Suite
-from hfv_gym.core import design_model, make_config
+from hfv_gym.core import DesignModel, design_model, make_config
 from hfv_gym.scenarios import Scenario
 from hfv_gym.util.atomic import atomic_write
 from hfv_gym.util.executors import Executor, SerialExecutor
@@ -145,12 +147,14 @@ def make_units(suite: Suite, policies: Iterable[str]) -> list[Unit]:
 def run_unit(unit: Unit) -> UnitResult:
     """Run ``unit`` and return its metric rows: a pure function of the unit."""
     tic = time.perf_counter()
-    policy = make_policy(unit.policy, design_model(make_config(unit.cells[0].scenario)))
-    if "torch" in sys.modules:  # a learned policy: one thread, the CPU is shared
-        sys.modules["torch"].set_num_threads(1)
-    trajectories = rollout_batch(
-        policy, [(c.scenario, c.seeds) for c in unit.cells], policy_name=unit.policy
-    )
+    trajectories = [None] * len(unit.cells)
+    for design, members in cells_by_design_model(unit.cells).items():
+        policy = make_policy(unit.policy, design)
+        if "torch" in sys.modules:  # a learned policy: one thread, the CPU is shared
+            sys.modules["torch"].set_num_threads(1)
+        jobs = [(unit.cells[j].scenario, unit.cells[j].seeds) for j in members]
+        for j, trajectory in zip(members, rollout_batch(policy, jobs, policy_name=unit.policy)):
+            trajectories[j] = trajectory
     rows, traces, steps, predict = [], {}, 0, 0.0
     for cell, trajectory in zip(unit.cells, trajectories):
         rows += trajectory_rows(trajectory)
@@ -159,6 +163,16 @@ def run_unit(unit: Unit) -> UnitResult:
         steps += int(trajectory.alive[1:].sum())
         predict += trajectory.predict_seconds
     return UnitResult(unit, rows, traces, time.perf_counter() - tic, predict, steps)
+
+
+def cells_by_design_model(cells: Iterable[Cell]) -> dict[DesignModel, list[int]]:
+    """The positions of ``cells`` grouped by the design model of each cell's scenario (its
+    preset and tracked channels), in order: a controller is built on the model of the plant it
+    runs, so the cells of one group share one policy and one lockstep batch."""
+    groups: dict[DesignModel, list[int]] = {}
+    for j, cell in enumerate(cells):
+        groups.setdefault(design_model(make_config(cell.scenario)), []).append(j)
+    return groups
 
 
 def evaluate(policy, scenario, seeds, policy_name: str | None = None):
@@ -223,6 +237,38 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
+def read_manifest(path: Path) -> dict[str, dict]:
+    """The unit entries of the manifest at ``path``: ``{"units": {unit id: entry}}``.
+
+    ValueError naming the file and what is wrong with it otherwise. A manifest is only ever
+    replaced whole (atomically), so a damaged one is not an interrupted write but someone
+    else's file or a broken disk: refused, not overwritten, and its unit files are kept.
+    """
+    fix = "delete it to recompute every unit, or choose another --out"
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise ValueError(f"results manifest {path} is not readable JSON ({err}); {fix}") from None
+    units = data.get("units") if isinstance(data, dict) else None
+    if not isinstance(units, dict):
+        raise ValueError(
+            f'results manifest {path} must hold {{"units": {{unit id: entry}}}}, got '
+            f"{_short(data)}; {fix}"
+        )
+    for unit_id, entry in units.items():
+        if not isinstance(entry, dict):
+            raise ValueError(
+                f"results manifest {path}: the entry of unit {unit_id!r} must be a mapping, "
+                f"got {_short(entry)}; {fix}"
+            )
+    return units
+
+
+def _short(value, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class ResultStore:
     """Unit results under ``root/units`` with their checksums in ``root/manifest.json``."""
 
@@ -232,15 +278,7 @@ class ResultStore:
         self.manifest_path = self.root / "manifest.json"
         self.manifest: dict[str, dict] = {}
         if self.manifest_path.exists():
-            try:
-                self.manifest = json.loads(self.manifest_path.read_text())["units"]
-            except (ValueError, KeyError, TypeError) as err:
-                print(
-                    f"warning: {self.manifest_path} is unreadable ({err}); every unit will be "
-                    "recomputed",
-                    file=sys.stderr,
-                )
-                self.manifest = {}
+            self.manifest = read_manifest(self.manifest_path)
 
     @contextlib.contextmanager
     def lock(self):

@@ -6,7 +6,16 @@ import json
 import numpy as np
 import pytest
 
-from benchmarks.runner import LOCK_FILE, ResultStore, make_executor, make_units, run_unit, run_units
+from benchmarks.runner import (
+    LOCK_FILE,
+    Cell,
+    ResultStore,
+    Unit,
+    make_executor,
+    make_units,
+    run_unit,
+    run_units,
+)
 from benchmarks.suite import SUITES, Suite, SuiteScenario, get_suite, sweep_scenario
 from hfv_gym.scenarios import SCENARIOS
 from hfv_gym.util.executors import SerialExecutor
@@ -231,3 +240,69 @@ def test_two_processes_racing_for_the_lock_never_both_hold_it(tmp_path):
         winners.setdefault(trial, []).append(pid)
     assert sorted(winners) == list(range(trials))  # someone got it every time...
     assert all(len(pids) == 1 for pids in winners.values()), winners  # ... never two at once
+
+
+class HoldStill:
+    """Zero elevator, built on a design model it keeps (the classical controllers of baselines
+    cannot all be built on every preset)."""
+
+    def __init__(self, design):
+        self.design = design
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(observation), 1), dtype=np.float32), state
+
+
+def test_each_cell_runs_a_policy_built_on_its_own_design_model(monkeypatch):
+    from benchmarks import runner
+    from hfv_gym.params import PRESETS
+
+    remark1 = dataclasses.replace(short("r", "pitch-hybrid", 0.2), preset="remark1")
+    table2 = short("t", "pitch-hybrid", 0.2)
+    unit = Unit("hold-still", (Cell(table2, (0,)), Cell(remark1, (1,)), Cell(table2, (2,))))
+    built, ran = [], []
+
+    def recording_make_policy(name, design):
+        built.append(design.params.V)
+        return HoldStill(design)
+
+    def recording_rollout_batch(policy, jobs, **kwargs):
+        ran.extend((policy.design.params.V, scenario.preset) for scenario, _ in jobs)
+        return real_rollout_batch(policy, jobs, **kwargs)
+
+    real_rollout_batch = runner.rollout_batch
+    monkeypatch.setattr(runner, "make_policy", recording_make_policy)
+    monkeypatch.setattr(runner, "rollout_batch", recording_rollout_batch)
+    result = run_unit(unit)
+    assert PRESETS["remark1"].V != PRESETS["table2"].V
+    assert sorted(built) == sorted([PRESETS["table2"].V, PRESETS["remark1"].V])  # one per model
+    assert sorted(ran) == sorted((PRESETS[p].V, p) for p in ("table2", "remark1", "table2"))
+    assert {(r[0], r[2]) for r in result.rows} == {("t", 0), ("r", 1), ("t", 2)}  # cells in place
+
+
+@pytest.mark.parametrize(
+    "content, complaint",
+    [
+        ('{"units": []}', "must hold"),
+        ("[]", "must hold"),
+        ("{not json", "not readable JSON"),
+        ('{"units": {"a": 3}}', "entry of unit 'a'"),
+        ("", "not readable JSON"),
+    ],
+)
+def test_a_manifest_that_is_not_one_is_refused_naming_the_file(tmp_path, content, complaint):
+    (tmp_path / "manifest.json").write_text(content)
+    with pytest.raises(ValueError, match=complaint) as caught:
+        ResultStore(tmp_path)
+    assert str(tmp_path / "manifest.json") in str(caught.value)
+    assert (tmp_path / "manifest.json").read_text() == content  # refused, not overwritten
+
+
+def test_the_cli_reports_a_broken_manifest_naming_it(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    (tmp_path / "manifest.json").write_text('{"units": []}')
+    argv = ["run", "--quick", "--scenarios", "pitch-hybrid", "--policies", "pid-cascade"]
+    assert main([*argv, "--out", str(tmp_path), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "hfv-bench: error: results manifest" in err and str(tmp_path / "manifest.json") in err
