@@ -2,6 +2,7 @@
 
 hfv-bench run --quick                      # every classical controller and shipped agent
 hfv-bench run --policies ndi-hybrid,repaired-hybrid-ndi --workers 2 --out results/mine
+hfv-bench run --scenario-file mine.yaml --policies lqr-integral --seeds 4   # a custom scenario
 hfv-bench run --ray local                  # the same units as Ray tasks
 hfv-bench perf --json perf.json            # the speed figures of every layer, one run
 hfv-bench report results/quick             # re-render report.md and figures, no re-run
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import hashlib
 import importlib
 import importlib.metadata
 import inspect
@@ -24,8 +26,9 @@ from pathlib import Path
 
 from benchmarks.policies import check_names, make_policy, valid_names
 from benchmarks.runner import ResultStore, make_executor, make_units, run_units
-from benchmarks.suite import SWEEPS, get_suite
+from benchmarks.suite import SWEEPS, Suite, get_suite, scenario_suite
 from hfv_gym.core import design_model, make_config
+from hfv_gym.scenario_file import load_scenario
 from hfv_gym.util.atomic import atomic_write
 from hfv_gym.util.provenance import commit
 
@@ -67,6 +70,23 @@ def _terminate_as_interrupt(signum, frame):
     raise KeyboardInterrupt(f"signal {signum}")
 
 
+def chosen_suite(args) -> tuple[Suite, dict | None]:
+    """The suite ``hfv-bench run`` runs: a named suite (``--scenarios`` of it, ``--seeds``
+    first seeds) or the one scenario of ``--scenario-file`` on as many seeds as the named suite
+    gives each scenario (or ``--seeds``); with the file's path and sha256 for the metadata."""
+    suite = get_suite("quick" if args.quick else args.suite)
+    if args.scenario_file is None:
+        if args.scenarios:
+            suite = suite.select(_list(args.scenarios))
+        return (suite if args.seeds is None else suite.first_seeds(args.seeds)), None
+    if args.scenarios:
+        raise ValueError("--scenarios picks scenarios of a suite: not with --scenario-file")
+    scenario = load_scenario(args.scenario_file)
+    n_seeds = len(suite.scenarios[0].seeds) if args.seeds is None else args.seeds
+    digest = hashlib.sha256(Path(args.scenario_file).read_bytes()).hexdigest()
+    return scenario_suite(scenario, n_seeds), {"path": args.scenario_file, "sha256": digest}
+
+
 def cmd_run(args) -> int:
     import pandas as pd
 
@@ -74,9 +94,7 @@ def cmd_run(args) -> int:
 
     # a plain `kill` then stops the workers too, and the next run resumes (benchmarks.runner)
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
-    suite = get_suite("quick" if args.quick else args.suite)
-    if args.scenarios:
-        suite = suite.select(_list(args.scenarios))
+    suite, scenario_file = chosen_suite(args)
     policies = check_names(_list(args.policies)) if args.policies else valid_names()
     if not policies:
         raise ValueError(
@@ -117,6 +135,7 @@ def cmd_run(args) -> int:
         "command": " ".join(["hfv-bench"] + sys.argv[1:]) if args.argv is None else args.argv,
         "commit": commit(),
         "suite": suite.name,
+        "scenario_file": scenario_file,
         "config_hash": suite.config_hash(),
         "source_fingerprint": units[0].code,
         "policies": policies,
@@ -169,9 +188,12 @@ def print_headline(out: Path, summary, paired) -> None:
 
     meta = json.loads((out / "metadata.json").read_text())
     print(f"\ncommit {meta['commit']}; suite {meta['suite']}; command `{meta['command']}`\n")
-    print(report.headline_table(summary, paired))
+    ran = list(dict.fromkeys(summary["scenario"]))
+    # A scenario file's run has no pitch-hybrid: its own scenario heads the table then.
+    headline = report.HEADLINE_SCENARIO if report.HEADLINE_SCENARIO in ran else ran[0]
+    print(report.headline_table(summary, paired, headline))
     print()
-    print(report.scenario_lines(summary))
+    print(report.scenario_lines(summary, headline))
 
 
 def cmd_report(args) -> int:
@@ -267,7 +289,13 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--scenarios", help="comma-separated scenario keys of the suite (default: all)"
     )
-    run.add_argument("--out", help="results folder (default results/<suite>)")
+    run.add_argument("--scenario-file", metavar="PATH",
+                     help="run the one scenario of this YAML or JSON file (keys: the fields "
+                     "of hfv_gym.Scenario; see hfv_gym.scenario_file)")  # fmt: skip
+    run.add_argument("--seeds", type=int, metavar="N",
+                     help="the first N seeds of each scenario (default: the suite's 8 or 50; a "
+                     "scenario file runs on seeds 0 .. N - 1)")  # fmt: skip
+    run.add_argument("--out", help="results folder (default results/<suite or scenario name>)")
     run.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
                      help=f"local worker processes (default {DEFAULT_WORKERS}); results do not "
                      "depend on it")  # fmt: skip

@@ -87,6 +87,18 @@ class Suite:
         chosen = tuple(dict.fromkeys(chosen))
         return dataclasses.replace(self, scenarios=chosen)
 
+    def first_seeds(self, n: int) -> Suite:
+        """The suite on the first ``n`` seeds of each scenario; ValueError if ``n < 1`` or a
+        scenario has fewer."""
+        short = [s for s in self.scenarios if len(s.seeds) < n]
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1 or short:
+            raise ValueError(
+                f"seeds must be an integer from 1 to {min(len(s.seeds) for s in self.scenarios)} "
+                f"for suite {self.name!r}, got {n!r}"
+            )
+        records = tuple(dataclasses.replace(s, seeds=s.seeds[:n]) for s in self.scenarios)
+        return dataclasses.replace(self, scenarios=records)
+
     def config_hash(self) -> str:
         """sha256 of the suite's full definition (scenarios, seeds, chunking)."""
         return hashlib.sha256(repr(self).encode()).hexdigest()
@@ -146,6 +158,15 @@ SUITES: dict[str, Suite] = {
         scenarios_per_unit=8,
     ),
 }
+
+
+def scenario_suite(scenario: Scenario, n_seeds: int, chunk_size: int = 25) -> Suite:
+    """A suite of one scenario (a scenario file's) on seeds ``0 .. n_seeds - 1``, traced, named
+    after it."""
+    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
+        raise ValueError(f"seeds must be an integer >= 1, got {n_seeds!r}")
+    record = SuiteScenario(scenario.name, scenario, tuple(range(n_seeds)), trace=True)
+    return Suite(scenario.name, (record,), chunk_size, scenarios_per_unit=1)
 
 
 def get_suite(name: str) -> Suite:

@@ -26,6 +26,9 @@ import typing
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy as np
+
+from hfv_gym.core import make_config, validate_draws
 from hfv_gym.scenarios import SCENARIOS, RandomCommands, Range, Scenario
 
 #: The key naming a built-in scenario to start from.
@@ -78,11 +81,31 @@ def scenario_from_dict(data: Mapping) -> Scenario:
         raise ValueError("missing field 'name': a scenario from a file names itself")
     fields = _record_fields(Scenario, data)
     if base is None:
-        return _build(Scenario, fields)
+        scenario = _build(Scenario, fields)
+    else:
+        try:
+            scenario = dataclasses.replace(SCENARIOS[base], **fields)
+        except ValueError as err:
+            raise ValueError(f"scenario {data['name']!r}: {err}") from None
+    # Tables and lookups know a scenario by its name: a built-in one's means that scenario.
+    if scenario.name in SCENARIOS and scenario != SCENARIOS[scenario.name]:
+        raise ValueError(
+            f"name {scenario.name!r} is that of a built-in scenario, which this one differs "
+            "from: give it a name of its own"
+        )
+    check_extremes(scenario)
+    return scenario
+
+
+def check_extremes(scenario: Scenario) -> None:
+    """Draw the episodes at both ends of every range and refuse them as the environment would
+    (:func:`hfv_gym.core.validate_draws`): a bad range fails here, not in the middle of a run."""
+    U = np.array([np.zeros(scenario.n_uniforms), np.full(scenario.n_uniforms, 1.0 - 1e-12)])
     try:
-        return dataclasses.replace(SCENARIOS[base], **fields)
+        config = make_config(scenario)
+        validate_draws(config, scenario.sample_batch(U, config.params))
     except ValueError as err:
-        raise ValueError(f"scenario {data['name']!r}: {err}") from None
+        raise ValueError(f"scenario {scenario.name!r}, at the ends of its ranges: {err}") from None
 
 
 def _record_fields(record: type, data: dict, where: str = "") -> dict:

@@ -145,3 +145,59 @@ def test_a_saved_agent_runs_on_worker_processes_without_hanging(tmp_path):
     # an untrained policy loses control: the evaluator says so rather than hiding it
     lost = df[(df.policy == str(folder)) & (df.metric == "loss_of_control")].value
     assert lost.mean() > 0.5
+
+
+SHORT_SCENARIO = """
+name: short-steep
+description: pitch-hybrid, 2 s, morph at 1 s
+base: pitch-hybrid
+duration: 2.0
+morph_time: 1.0
+"""
+
+
+def test_a_scenario_file_runs_as_a_one_scenario_suite(tmp_path, capsys):
+    path = tmp_path / "short.yaml"
+    path.write_text(SHORT_SCENARIO)
+    out = tmp_path / "r"
+    argv = ["run", "--scenario-file", str(path), "--policies", "lqr-integral", "--seeds", "2"]
+    assert main([*argv, "--out", str(out), "--no-progress", "--workers", "1"]) == 0
+    df = pd.read_parquet(out / "metrics.parquet")
+    assert set(df.scenario) == {"short-steep"} and set(df.seed) == {0, 1}
+    assert set(df.policy) == {"lqr-integral"}
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["scenario_file"]["path"] == str(path) and len(meta["scenario_file"]["sha256"]) == 64
+    assert meta["scenarios"]["short-steep"]["description"] == "pitch-hybrid, 2 s, morph at 1 s"
+    assert "**short-steep**" in capsys.readouterr().out  # it heads the printed table
+
+
+@pytest.mark.parametrize(
+    "line, message",
+    [
+        ("durration: 2.0", "unknown field 'durration'"),
+        ("duration: soon", "field 'duration' must be a number, got 'soon'"),
+        ("sensor_noise: -1.0", "sensor_noise must be >= 0, got np.float64(-1.0)"),
+    ],
+)
+def test_a_bad_scenario_file_is_refused_naming_the_field_or_value(tmp_path, capsys, line, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\nbase: pitch-hybrid\n" + line + "\n")
+    argv = ["run", "--scenario-file", str(path), "--policies", "lqr-integral", "--seeds", "2"]
+    assert main([*argv, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert f"hfv-bench: error: scenario file {path}" in err and message in err
+    assert not (tmp_path / "r").exists()  # refused before any work
+
+
+def test_seeds_and_scenarios_are_checked(tmp_path, capsys):
+    path = tmp_path / "short.yaml"
+    path.write_text(SHORT_SCENARIO)
+    argv = ["run", "--scenario-file", str(path), "--scenarios", "pitch-hybrid"]
+    assert main([*argv, "--out", str(tmp_path / "r")]) == 2
+    assert "not with --scenario-file" in capsys.readouterr().err
+    assert main(["run", "--quick", "--seeds", "9", "--out", str(tmp_path / "r")]) == 2
+    assert (
+        "seeds must be an integer from 1 to 8 for suite 'quick', got 9" in capsys.readouterr().err
+    )
+    assert main(["run", "--scenario-file", str(path), "--seeds", "0"]) == 2
+    assert "seeds must be an integer >= 1, got 0" in capsys.readouterr().err

@@ -61,6 +61,10 @@ def test_a_json_file_without_a_base_gives_every_field(tmp_path):
         ({"tracked": [True]}, "field 'tracked' must be a list of 3 entries"),
         ({"random_commands": {"n_steps": [1.5, 2]}}, r"'random_commands.n_steps\[0\]'.*1.5"),
         ({"preset": "mars"}, "unknown preset 'mars'"),
+        (
+            {"sensor_noise": -1e-3},
+            r"at the ends of its ranges: .*sensor_noise must be >= 0.*-0.001",
+        ),
         ({"inertia_spread": True}, "field 'inertia_spread' must be a number, got True"),
         ({"base": "mars"}, "'base' must name a built-in scenario, got 'mars'"),
     ],
@@ -85,3 +89,12 @@ def test_missing_fields_and_broken_files_are_refused_naming_them(tmp_path):
             load_scenario(tmp_path / name)
     with pytest.raises(ValueError, match="nowhere.yaml: cannot be read"):
         load_scenario(tmp_path / "nowhere.yaml")
+
+
+def test_a_changed_scenario_may_not_take_a_built_in_name():
+    assert (
+        scenario_from_dict({"name": "pitch-hybrid", "base": "pitch-hybrid"})
+        == SCENARIOS["pitch-hybrid"]
+    )
+    with pytest.raises(ValueError, match="name 'pitch-hybrid' is that of a built-in scenario"):
+        scenario_from_dict({"name": "pitch-hybrid", "base": "pitch-hybrid", "duration": 2.0})
