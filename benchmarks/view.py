@@ -3,6 +3,7 @@
     hfv-view --scenario pitch-hybrid --seed 0 \\
         --policies repaired-hybrid-ndi,lqr-integral,ndi-nominal,ndi-hybrid \\
         [--out episode.rrd] [--spawn]
+    hfv-view --scenario-file mine.yaml --seed 0     # a custom scenario (hfv_gym.scenario_file)
 
 Every policy runs on the same scenario and seed through :func:`benchmarks.rollout.rollout` (so
 all meet the same inertia, ``d_mu*``, disturbance and morph), and all go into one recording, one
@@ -45,7 +46,8 @@ from benchmarks.rollout import Trajectory, rollout
 from hfv_gym.core import design_model, make_config
 from hfv_gym.params import PRESETS, VehicleParams
 from hfv_gym.plant import flight_path_angle, linear_model, normal_overload, outputs
-from hfv_gym.scenarios import get_scenario
+from hfv_gym.scenario_file import load_scenario
+from hfv_gym.scenarios import Scenario, get_scenario
 from hfv_gym.util.provenance import commit
 
 APP_ID = "hfv_gym"
@@ -470,8 +472,6 @@ def make_blueprint(trajectories: list[Trajectory]) -> rrb.Blueprint:
 # -- provenance ---------------------------------------------------------------------------------
 
 
-
-
 def _provenance(trajectories, episode: int, command: str | None) -> str:
     first = trajectories[0]
     lines = [
@@ -496,8 +496,11 @@ def make_policy(name: str, design):
     return lookup(name, design)
 
 
-def record_episodes(scenario: str, seed: int, policies: list[str], max_steps: int | None = None):
-    """Run each named policy on ``scenario`` with ``seed`` (one rollout per policy)."""
+def record_episodes(
+    scenario: str | Scenario, seed: int, policies: list[str], max_steps: int | None = None
+):
+    """Run each named policy on ``scenario`` (a name or a record) with ``seed``, one rollout
+    per policy, each built on the scenario's design model."""
     design = design_model(make_config(scenario))
     built = [(name, make_policy(name, design)) for name in policies]  # unknown names fail first
     return [
@@ -511,8 +514,11 @@ def has_display() -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="hfv-view", description=__doc__.split("\n")[0])
+    p.add_argument("--scenario", help="scenario name (default pitch-hybrid; or --scenario-file)")
     p.add_argument(
-        "--scenario", default="pitch-hybrid", help="scenario name (default pitch-hybrid)"
+        "--scenario-file",
+        metavar="PATH",
+        help="the scenario of this YAML or JSON file (hfv_gym.scenario_file)",
     )
     p.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
     p.add_argument(
@@ -537,15 +543,21 @@ def main(argv: list[str] | None = None) -> int:
         if not names:
             raise ValueError(f"--policies names no policy: {args.policies!r}")
         _check_names(names)
-        get_scenario(args.scenario)
+        if args.scenario_file is not None and args.scenario is not None:
+            raise ValueError("give --scenario or --scenario-file, not both")
+        if args.scenario_file is not None:
+            scenario = load_scenario(args.scenario_file)
+        else:
+            scenario = get_scenario(args.scenario or "pitch-hybrid")
         if args.max_steps is not None and args.max_steps < 1:
             raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
-        trajectories = record_episodes(args.scenario, args.seed, names, args.max_steps)
+        trajectories = record_episodes(scenario, args.seed, names, args.max_steps)
     except ValueError as err:
         p.error(str(err))
     spawn = args.spawn or has_display()
-    out = args.out or (None if spawn else f"hfv-{args.scenario}-seed{args.seed}.rrd")
-    recording = rr.RecordingStream(APP_ID, recording_id=f"{args.scenario}-seed{args.seed}")
+    label = f"{scenario.name.replace('/', '_')}-seed{args.seed}"
+    out = args.out or (None if spawn else f"hfv-{label}.rrd")
+    recording = rr.RecordingStream(APP_ID, recording_id=label)
     blueprint = make_blueprint(trajectories)
     sinks = []
     if spawn:
@@ -554,8 +566,9 @@ def main(argv: list[str] | None = None) -> int:
     if out:
         sinks.append(rr.FileSink(str(out)))
     recording.set_sinks(*sinks, default_blueprint=blueprint)
-    recording.send_recording_name(f"{args.scenario} seed {args.seed}: {', '.join(names)}")
-    log_trajectories(trajectories, recording, command=command)
+    recording.send_recording_name(f"{scenario.name} seed {args.seed}: {', '.join(names)}")
+    params = PRESETS[scenario.preset]  # the plant that ran: a file's scenario is not looked up
+    log_trajectories(trajectories, recording, params=params, command=command)
     recording.flush()
     recording.disconnect()
     for tr in trajectories:

@@ -338,3 +338,30 @@ def test_logging_figures():
     for r in records:
         assert r["ratio"] == pytest.approx(r["ours"] / r["anchor"])
         assert r["ours"] > 0
+
+
+def test_cli_runs_a_scenario_file(tmp_path, monkeypatch):
+    path = tmp_path / "remark.yaml"
+    path.write_text("name: fast-morph\nbase: pitch-hybrid\nduration: 0.5\nmorph_time: 0.2\n")
+    monkeypatch.setattr(view, "make_policy", lambda name, design: Proportional(2.0))
+    out = tmp_path / "episode.rrd"
+    argv = ["--scenario-file", str(path), "--seed", "2", "--policies", "p", "--out", str(out)]
+    assert view.main(argv) == 0
+    data = read_temporal(out)
+    assert len(scalars(data, "/policies/p/theta")[0]) == 51  # the file's 0.5 s, not 20 s
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--scenario-file", "{path}"], "field 'duration' must be a number, got 'soon'"),
+        (["--scenario-file", "{path}", "--scenario", SCENARIO], "not both"),
+    ],
+)
+def test_cli_refuses_a_bad_scenario_file_by_field(tmp_path, capsys, args, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\nbase: pitch-hybrid\nduration: soon\n")
+    with pytest.raises(SystemExit) as exc:
+        view.main([a.format(path=path) for a in args] + ["--out", str(tmp_path / "x.rrd")])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
