@@ -75,21 +75,24 @@ SHORT = dataclasses.replace(SCENARIOS["pitch-hybrid"], name="short", duration=1.
 LOOSE = {"alpha_limit_deg": 170.0, "theta_limit_deg": 170.0}
 
 
-def steps_until_truncated(env, n):
-    """Step ``env`` (``n`` sub-environments, or a single env if ``n`` is None) with zero
-    elevator; the step count at which it first reports an end, and what it reported."""
-    env.reset(seed=0)
-    action = np.zeros(1 if n is None else (n, 1), dtype=np.float32)
-    for k in range(1, 400):
-        _, _, terminated, truncated, _ = env.step(action)
+def hold_still(obs):
+    return np.zeros(obs.shape[:-1] + (1,), dtype=np.float32)
+
+
+def steps_until_truncated(env, policy=hold_still, limit=3000):
+    """Step ``env`` (single or vector) with ``policy`` of the observations: the step count at
+    which it first reports an end, and whether that was a truncation only."""
+    obs, _ = env.reset(seed=0)
+    for k in range(1, limit):
+        obs, _, terminated, truncated, _ = env.step(policy(obs))
         if np.any(terminated) or np.any(truncated):
-            return k, np.all(truncated) and not np.any(terminated)
+            return k, bool(np.all(truncated) and not np.any(terminated))
     return None, False
 
 
 def test_gym_make_truncates_at_a_custom_scenarios_duration():
     env = gym.make(hfv_gym.ENV_ID, scenario=SHORT, **LOOSE)
-    assert steps_until_truncated(env, None) == (150, True)
+    assert steps_until_truncated(env) == (150, True)
 
 
 @pytest.mark.parametrize("mode", ["sync", "async", "vector_entry_point"])
@@ -97,7 +100,7 @@ def test_make_vec_truncates_at_a_custom_scenarios_duration(mode):
     venv = gym.make_vec(hfv_gym.ENV_ID, num_envs=2, vectorization_mode=mode, scenario=SHORT,
                         **LOOSE)  # fmt: skip
     try:
-        assert steps_until_truncated(venv, 2) == (150, True)
+        assert steps_until_truncated(venv) == (150, True)
     finally:
         venv.close()
 
@@ -105,7 +108,24 @@ def test_make_vec_truncates_at_a_custom_scenarios_duration(mode):
 def test_the_vector_env_truncates_at_a_custom_scenarios_duration():
     venv = HFVVectorEnv(num_envs=2, scenario=SHORT, **LOOSE)
     assert venv.max_episode_steps == 150
-    assert steps_until_truncated(venv, 2) == (150, True)
+    assert steps_until_truncated(venv) == (150, True)
+
+
+LONG = dataclasses.replace(SCENARIOS["pitch-hybrid"], name="long", duration=25.0)
+
+
+def pitch_feedback(obs):
+    """Proportional-derivative feedback on theta's error (observation degrees), as actions."""
+    return np.clip(0.1 * (2.0 * obs[..., 8:9] + 0.5 * obs[..., 1:2]), -1, 1).astype(np.float32)
+
+
+@pytest.mark.parametrize("mode", [None, "sync", "vector_entry_point"])
+def test_a_duration_past_the_papers_20_s_is_not_cut_at_2000_steps(mode):
+    if mode is None:
+        env = gym.make(hfv_gym.ENV_ID, scenario=LONG)
+    else:
+        env = gym.make_vec(hfv_gym.ENV_ID, num_envs=2, vectorization_mode=mode, scenario=LONG)
+    assert steps_until_truncated(env, pitch_feedback) == (2500, True)
 
 
 def continue_alike(original, copy, n_steps, n):
