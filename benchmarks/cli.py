@@ -100,8 +100,12 @@ def cmd_run(args) -> int:
         raise ValueError(
             "no policies to run: baselines.CONTROLLERS is empty and no agents are shipped"
         )
-    for name in policies:  # fail fast, before any work: unknown names, agents for another space
-        make_policy(name, design_model(make_config(suite.scenarios[0].scenario)))
+    # Fail fast, before any work: unknown names, agents for another space, a controller that
+    # cannot be built on one of the design models the cells will build it on.
+    designs = dict.fromkeys(design_model(make_config(s.scenario)) for s in suite.scenarios)
+    for name in policies:
+        for design in designs:
+            make_policy(name, design)
     out = Path(args.out or f"results/{suite.name}")
     out.mkdir(parents=True, exist_ok=True)
     units = make_units(suite, policies)
