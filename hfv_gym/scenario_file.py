@@ -87,6 +87,8 @@ def scenario_from_dict(data: Mapping) -> Scenario:
             scenario = dataclasses.replace(SCENARIOS[base], **fields)
         except ValueError as err:
             raise ValueError(f"scenario {data['name']!r}: {err}") from None
+    if not scenario.name.strip():
+        raise ValueError(f"field 'name' must not be blank, got {scenario.name!r}")
     # Tables and lookups know a scenario by its name: a built-in one's means that scenario.
     if scenario.name in SCENARIOS and scenario != SCENARIOS[scenario.name]:
         raise ValueError(
@@ -115,7 +117,7 @@ def _record_fields(record: type, data: dict, where: str = "") -> dict:
     unknown = [k for k in data if k not in known]
     if unknown:
         valid = known + ([BASE_KEY] if record is Scenario else [])
-        raise ValueError(f"unknown field {where + unknown[0]!r}; valid fields: {valid}")
+        raise ValueError(f"unknown field {f'{where}{unknown[0]}'!r}; valid fields: {valid}")
     return {k: _convert(f"{where}{k}", v, hints[k]) for k, v in data.items()}
 
 

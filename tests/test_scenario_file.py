@@ -67,6 +67,8 @@ def test_a_json_file_without_a_base_gives_every_field(tmp_path):
         ),
         ({"inertia_spread": True}, "field 'inertia_spread' must be a number, got True"),
         ({"base": "mars"}, "'base' must name a built-in scenario, got 'mars'"),
+        ({1: 2}, "unknown field '1'"),
+        ({"name": " "}, "field 'name' must not be blank"),
     ],
 )
 def test_a_bad_field_or_value_is_refused_by_name(change, message):
