@@ -16,7 +16,14 @@ from benchmarks.runner import (
     run_unit,
     run_units,
 )
-from benchmarks.suite import SUITES, Suite, SuiteScenario, get_suite, sweep_scenario
+from benchmarks.suite import (
+    SUITES,
+    Suite,
+    SuiteScenario,
+    get_suite,
+    scenario_suite,
+    sweep_scenario,
+)
 from hfv_gym.scenarios import SCENARIOS
 from hfv_gym.util.executors import SerialExecutor
 from hfv_gym.util.process_pool import ProcessPool
@@ -306,3 +313,17 @@ def test_the_cli_reports_a_broken_manifest_naming_it(tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "hfv-bench: error: results manifest" in err and str(tmp_path / "manifest.json") in err
+
+
+def test_first_seeds_and_a_one_scenario_suite():
+    quick = get_suite("quick").first_seeds(2)
+    assert {s.seeds for s in quick.scenarios if s.key != "heldout"} == {(0, 1)}
+    assert quick.get("heldout").seeds == (1_000_000, 1_000_001)  # still its own seeds
+    assert quick.keys() == get_suite("quick").keys()
+    for bad in (0, 9, 2.0, True):
+        with pytest.raises(ValueError, match="seeds must be an integer from 1 to 8"):
+            get_suite("quick").first_seeds(bad)
+    one = scenario_suite(short("mine", "pitch-hybrid"), 3)
+    assert one.name == "mine" and one.keys() == ["mine"]
+    assert one.get("mine").seeds == (0, 1, 2) and one.get("mine").trace
+    assert [len(u.cells) for u in make_units(one, ["x"])] == [1]
