@@ -15,7 +15,8 @@ Deviations from the printed equations, each forced by them (``docs/model.md`` 4.
   ``xdot_m = A x + B u + A_e (x_m - x)``, ``A_e = A_cl - l_theta e3 e3^T``, eigenvalues
   ``{-w_q, -Y^alpha, -l_theta}`` approximately. It is stepped with the exact zero-order-hold map of
   the nominal model (``x_m,k+1 = Phi x_k + Gamma u_k + expm(A_e dt) e1_k``), so on the nominal
-  plant ``e1 = x_m - x`` stays exactly 0.
+  plant ``e1 = x_m - x`` stays 0 up to the interpolation error of the maps in ``dS`` (below 1e-6
+  relative, :func:`baselines.model.fit_in_dS`, which also interpolates ``expm(A_e dt)``).
 - P. The printed ``P = diag(15, 2, 0)`` (eq 48) is not positive definite. P solves
   ``A_e(0)^T P + P A_e(0) = -Q`` (``scipy.linalg.solve_continuous_lyapunov``); construction checks
   that it is a common Lyapunov matrix for ``A_e(dS)`` over ``|dS| <= dS_max``.
@@ -53,7 +54,7 @@ from scipy.linalg import expm, solve_continuous_lyapunov
 
 from baselines.backend import mat_vec
 from baselines.gains import AdaptiveGains, NDIGains
-from baselines.model import Entries, NominalModel, quadratic_coefficients
+from baselines.model import INTERP_TOL, NominalModel, fit_in_dS
 
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -115,10 +116,13 @@ class ModelReferenceAdaptation:
         self.P = P
         self._P = tuple(float(p) for p in P.ravel())
         grid3 = np.array([-dS_max, 0.0, dS_max])
-        Phi_e = np.stack(
-            [expm(reference_error_matrix(model, ndi, gains.l_theta, d) * model.dt) for d in grid3]
-        )
-        self.Phi_e = Entries(quadratic_coefficients(grid3, Phi_e))
+
+        def reference_error_map(dS):
+            return np.stack(
+                [expm(reference_error_matrix(model, ndi, gains.l_theta, d) * model.dt) for d in dS]
+            )
+
+        self.Phi_e = fit_in_dS("expm(A_e(dS) dt)", reference_error_map, dS_max, INTERP_TOL)
         self.R1 = tuple(float(r) for r in gains.R1)
         self.R1_hvs = tuple(float(r) / dS_max for r in gains.R1_hvs)
         self.R2 = float(gains.R2)
