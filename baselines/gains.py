@@ -27,6 +27,21 @@ from dataclasses import dataclass, fields
 
 #: Reference area used by the harmonic-gain rule (Table 2), m^2.
 S_REF = 27.03
+#: Control step at which the continuous-time bandwidths below were chosen, s.
+DESIGN_DT = 0.01
+
+
+def bandwidth_scale(dt: float) -> float:
+    """Factor on the bandwidths chosen at ``DESIGN_DT`` for a control step ``dt``.
+
+    A loop stepped at ``dt`` (forward Euler, or a zero-order hold) keeps its discrete poles only
+    while ``bandwidth * dt`` stays where it was designed: at a longer step every bandwidth shrinks
+    by ``DESIGN_DT / dt`` (so ``bandwidth * dt`` is as at 0.01 s), at a shorter one it is kept.
+    Raises ``ValueError`` for a ``dt`` that is not finite and > 0.
+    """
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+    return min(1.0, DESIGN_DT / dt)
 
 
 def _check_nonnegative(obj, *names: str) -> None:
@@ -100,6 +115,13 @@ class ObserverGains:
             raise ValueError(
                 f"ObserverGains.switching must be 'tanh' or 'sign', got {self.switching!r}"
             )
+
+    @classmethod
+    def for_dt(cls, dt: float) -> ObserverGains:
+        """The defaults with ``phi`` (and ``k_hvs``, by the rule) scaled by
+        :func:`bandwidth_scale`: ``phi dt`` stays 1 at dS = 0, half the Euler bound."""
+        phi = 100.0 * bandwidth_scale(dt)
+        return cls(phi=(phi,) * 3, k_hvs=(phi / S_REF,) * 3)
 
 
 @dataclass(frozen=True)
@@ -188,6 +210,20 @@ class RepairGains:
                         "observer_boundary_layer")  # fmt: skip
         _check_nonnegative(self, "omega_hvs")
 
+    @classmethod
+    def for_dt(cls, dt: float) -> RepairGains:
+        """The defaults with every bandwidth scaled by :func:`bandwidth_scale`: the theta loop's
+        ``omega`` (and ``omega_hvs``) and the observer's ``w`` (``phi1 = 2 w``, ``phi2 = w^2``),
+        so the discrete loop and observer poles stay those chosen at 0.01 s."""
+        c = bandwidth_scale(dt)
+        default = cls()
+        return cls(
+            omega=default.omega * c,
+            omega_hvs=default.omega_hvs * c,
+            observer_phi1=tuple(p * c for p in default.observer_phi1),
+            observer_phi2=tuple(p * c * c for p in default.observer_phi2),
+        )
+
 
 #: The repair's adaptation: the printed R gains with a dead zone against sensor noise and a
 #: normalisation 40 times tighter than the paper controllers' (a step corrects at most 0.5 % of
@@ -253,3 +289,17 @@ class PIDGains:
             raise ValueError(
                 f"PIDGains.setpoint_weight must be in [0, 1], got {self.setpoint_weight!r}"
             )
+
+    @classmethod
+    def for_dt(cls, dt: float) -> PIDGains:
+        """The defaults with both loops' bandwidths scaled by :func:`bandwidth_scale`: the
+        proportional gains (rad/s) by it, the integral gains (rad/s^2) by its square, so the
+        crossovers and the integral zeros keep their ratios and ``kp_q dt`` stays 0.8."""
+        c = bandwidth_scale(dt)
+        default = cls()
+        return cls(
+            kp_theta=default.kp_theta * c,
+            ki_theta=default.ki_theta * c * c,
+            kp_q=default.kp_q * c,
+            ki_q=default.ki_q * c * c,
+        )

@@ -75,7 +75,7 @@ class _PaperNDI(Controller):
             self.mrac = ModelReferenceAdaptation(self.model, self.ndi, gains)
             labels += self.mrac.labels
         if self.observed:
-            gains = observer if observer is not None else ObserverGains()
+            gains = observer if observer is not None else ObserverGains.for_dt(self.dt)
             self.smo = SlidingModeObserver(self.model, gains)
             labels += self.smo.labels
         self.state_labels = labels

@@ -144,7 +144,7 @@ class RepairedHybridNDI(Controller):
         adaptation: AdaptiveGains | None = None,
     ) -> None:
         super().__init__(design)
-        self.gains = gains if gains is not None else RepairGains()
+        self.gains = gains if gains is not None else RepairGains.for_dt(self.dt)
         g = self.gains
         self.observer = ResidualSlidingModeObserver(self.model, g)
         labels = self.observer.labels
