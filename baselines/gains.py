@@ -15,6 +15,14 @@ The repair's and the textbook baselines' gains are design choices, each field sa
 chosen; figures they reach are in the docstrings of the controllers and in their tests. None is
 tuned toward the paper's Table 4.
 
+Each default is stated for Table 2's area and the control step of 0.01 s at which it was
+chosen. A controller built without explicit gains takes them from its design model through the
+class's ``for_design``: the harmonic rule uses the model's ``S``, and every bandwidth that a
+discrete step limits (observer switching gains, the repair's theta loop and observer, the PID
+loops) is scaled by :func:`bandwidth_scale`, ``min(1, 0.01 s / dt)``, so ``bandwidth * dt`` never
+exceeds its value at 0.01 s. The printed K = diag(40, 0.6, 40) is kept at every dt (literal).
+Explicit gains are used as given and checked against the model.
+
 Validation that needs only the numbers (signs, finiteness) is done here; validation that needs
 the design model (``phi dt < 2``, Hurwitz reference model, positive-definite P) is done when a
 controller is built. Both raise ``ValueError`` naming the offending value.
@@ -25,7 +33,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-#: Reference area used by the harmonic-gain rule (Table 2), m^2.
+from hfv_gym import DesignModel
+
+#: Table 2's reference area, m^2: the harmonic rule's area in the defaults of the dataclasses
+#: (each ``for_design`` uses the design model's ``S`` instead).
 S_REF = 27.03
 #: Control step at which the continuous-time bandwidths below were chosen, s.
 DESIGN_DT = 0.01
@@ -86,6 +97,12 @@ class NDIGains:
         _check_triples(self)
         _check_nonnegative(self, "w", "w_hvs")
 
+    @classmethod
+    def for_design(cls, design: DesignModel) -> NDIGains:
+        """The printed K with the harmonic rule on ``design``'s area: ``w_hvs = w / S``."""
+        w = cls().w
+        return cls(w=w, w_hvs=tuple(wi / design.params.S for wi in w))
+
 
 @dataclass(frozen=True)
 class ObserverGains:
@@ -117,11 +134,11 @@ class ObserverGains:
             )
 
     @classmethod
-    def for_dt(cls, dt: float) -> ObserverGains:
-        """The defaults with ``phi`` (and ``k_hvs``, by the rule) scaled by
-        :func:`bandwidth_scale`: ``phi dt`` stays 1 at dS = 0, half the Euler bound."""
-        phi = 100.0 * bandwidth_scale(dt)
-        return cls(phi=(phi,) * 3, k_hvs=(phi / S_REF,) * 3)
+    def for_design(cls, design: DesignModel) -> ObserverGains:
+        """The defaults on ``design``: ``phi`` scaled by :func:`bandwidth_scale` of its ``dt``
+        (``phi dt`` stays 1 at dS = 0, half the Euler bound) and ``k_hvs = phi / S``."""
+        phi = 100.0 * bandwidth_scale(design.dt)
+        return cls(phi=(phi,) * 3, k_hvs=(phi / design.params.S,) * 3)
 
 
 @dataclass(frozen=True)
@@ -211,15 +228,17 @@ class RepairGains:
         _check_nonnegative(self, "omega_hvs")
 
     @classmethod
-    def for_dt(cls, dt: float) -> RepairGains:
-        """The defaults with every bandwidth scaled by :func:`bandwidth_scale`: the theta loop's
-        ``omega`` (and ``omega_hvs``) and the observer's ``w`` (``phi1 = 2 w``, ``phi2 = w^2``),
-        so the discrete loop and observer poles stay those chosen at 0.01 s."""
-        c = bandwidth_scale(dt)
+    def for_design(cls, design: DesignModel) -> RepairGains:
+        """The defaults on ``design``: every bandwidth scaled by :func:`bandwidth_scale` of its
+        ``dt`` (the theta loop's ``omega`` and the observer's ``w``, ``phi1 = 2 w``,
+        ``phi2 = w^2``), so the discrete loop and observer poles stay those chosen at 0.01 s, and
+        ``omega_hvs = omega / S``."""
+        c = bandwidth_scale(design.dt)
         default = cls()
+        omega = default.omega * c
         return cls(
-            omega=default.omega * c,
-            omega_hvs=default.omega_hvs * c,
+            omega=omega,
+            omega_hvs=omega / design.params.S,
             observer_phi1=tuple(p * c for p in default.observer_phi1),
             observer_phi2=tuple(p * c * c for p in default.observer_phi2),
         )
@@ -291,11 +310,12 @@ class PIDGains:
             )
 
     @classmethod
-    def for_dt(cls, dt: float) -> PIDGains:
-        """The defaults with both loops' bandwidths scaled by :func:`bandwidth_scale`: the
+    def for_design(cls, design: DesignModel) -> PIDGains:
+        """The defaults on ``design``: both loops' bandwidths scaled by :func:`bandwidth_scale` of
+        its ``dt``, the
         proportional gains (rad/s) by it, the integral gains (rad/s^2) by its square, so the
         crossovers and the integral zeros keep their ratios and ``kp_q dt`` stays 0.8."""
-        c = bandwidth_scale(dt)
+        c = bandwidth_scale(design.dt)
         default = cls()
         return cls(
             kp_theta=default.kp_theta * c,

@@ -59,7 +59,7 @@ class _PaperNDI(Controller):
         observer: ObserverGains | None = None,
     ) -> None:
         super().__init__(design)
-        self.ndi = ndi if ndi is not None else NDIGains()
+        self.ndi = ndi if ndi is not None else NDIGains.for_design(design)
         self.w = tuple(float(w) for w in self.ndi.w)
         self.w_hvs = tuple(float(w) for w in self.ndi.w_hvs)
         lowest = [w - wh * self.model.dS_max for w, wh in zip(self.w, self.w_hvs, strict=True)]
@@ -75,7 +75,7 @@ class _PaperNDI(Controller):
             self.mrac = ModelReferenceAdaptation(self.model, self.ndi, gains)
             labels += self.mrac.labels
         if self.observed:
-            gains = observer if observer is not None else ObserverGains.for_dt(self.dt)
+            gains = observer if observer is not None else ObserverGains.for_design(design)
             self.smo = SlidingModeObserver(self.model, gains)
             labels += self.smo.labels
         self.state_labels = labels

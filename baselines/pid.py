@@ -38,7 +38,7 @@ class CascadedPID(Controller):
 
     def __init__(self, design: DesignModel, gains: PIDGains | None = None) -> None:
         super().__init__(design)
-        self.gains = gains if gains is not None else PIDGains.for_dt(self.dt)
+        self.gains = gains if gains is not None else PIDGains.for_design(design)
 
     def _fresh(self, sig: Signals, xp) -> list:
         return [0.0, 0.0]

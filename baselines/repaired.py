@@ -144,14 +144,14 @@ class RepairedHybridNDI(Controller):
         adaptation: AdaptiveGains | None = None,
     ) -> None:
         super().__init__(design)
-        self.gains = gains if gains is not None else RepairGains.for_dt(self.dt)
+        self.gains = gains if gains is not None else RepairGains.for_design(design)
         g = self.gains
         self.observer = ResidualSlidingModeObserver(self.model, g)
         labels = self.observer.labels
         self.mrac = None
         if g.adapt:
             gains_a = adaptation if adaptation is not None else REPAIR_ADAPTATION
-            self.mrac = ModelReferenceAdaptation(self.model, NDIGains(), gains_a)
+            self.mrac = ModelReferenceAdaptation(self.model, NDIGains.for_design(design), gains_a)
             labels += self.mrac.labels
         self.state_labels = labels
         self._n_obs = len(self.observer.labels)

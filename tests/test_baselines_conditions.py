@@ -11,12 +11,15 @@ third of the 3.27 deg step: it fails on a loop that diverges or oscillates, not 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from baselines_support import make_env, rollout
 
 from baselines import CONTROLLERS, make_controller
 from baselines.gains import (
+    NDIGains,
     ObserverGains,
     PIDGains,
     RepairGains,
@@ -83,16 +86,28 @@ def test_fit_in_dS_raises_naming_the_map_it_cannot_interpolate():
         fit_in_dS("step(dS)", lambda d: np.sign(d)[:, None], 1.0, 1e-6, max_degree=4)
 
 
-def test_default_gains_at_the_design_step_are_the_defaults():
-    assert ObserverGains.for_dt(0.01) == ObserverGains()
-    assert RepairGains.for_dt(0.01) == RepairGains()
-    assert PIDGains.for_dt(0.005) == PIDGains()
+def test_gains_for_table2_at_the_design_step_are_the_defaults():
+    table2 = design_for("dt0.01")
+    assert NDIGains.for_design(table2) == NDIGains()
+    assert ObserverGains.for_design(table2) == ObserverGains()
+    assert RepairGains.for_design(table2) == RepairGains()
+    assert PIDGains.for_design(table2) == PIDGains()
+    assert PIDGains.for_design(design_for("dt0.005")) == PIDGains()
 
 
 def test_gains_at_a_longer_step_keep_bandwidth_times_dt():
-    assert PIDGains.for_dt(0.05).kp_q * 0.05 == pytest.approx(PIDGains().kp_q * 0.01)
-    assert RepairGains.for_dt(0.02).omega * 0.02 == pytest.approx(RepairGains().omega * 0.01)
-    assert ObserverGains.for_dt(0.02).phi[0] * 0.02 == pytest.approx(1.0)
+    at = design_for("dt0.05")
+    assert PIDGains.for_design(at).kp_q * 0.05 == pytest.approx(PIDGains().kp_q * 0.01)
+    assert RepairGains.for_design(at).omega * 0.05 == pytest.approx(RepairGains().omega * 0.01)
+    assert ObserverGains.for_design(at).phi[0] * 0.05 == pytest.approx(1.0)
+
+
+def test_harmonic_gains_follow_the_design_models_area():
+    design = design_for("dt0.01")
+    wider = dataclasses.replace(design, params=dataclasses.replace(design.params, S=30.0))
+    assert NDIGains.for_design(wider).w_hvs[0] == pytest.approx(40.0 / 30.0)
+    assert ObserverGains.for_design(wider).k_hvs[0] == pytest.approx(100.0 / 30.0)
+    assert RepairGains.for_design(wider).omega_hvs == pytest.approx(35.0 / 30.0)
 
 
 @pytest.mark.parametrize("dt", [0.0, -0.01, float("nan"), "0.01"])
