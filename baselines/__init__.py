@@ -41,7 +41,9 @@ CONTROLLERS: dict[str, type[Controller]] = {
 def make_controller(name: str, design_model: DesignModel, **gains) -> Controller:
     """Build the controller registered as ``name`` from a nominal design model.
 
-    ``gains`` are passed to the class's constructor (e.g. ``gains=RepairGains(omega=30)``).
+    ``gains`` are passed to the class's constructor (e.g. ``gains=RepairGains(omega=30)``);
+    without them each class takes its gains' ``for_design(design_model)``, derived from the
+    model's ``dt`` and area (:mod:`baselines.gains`).
     Raises ``ValueError`` listing the valid names for an unknown name.
     """
     key = name.removesuffix(" (repair)")

@@ -115,7 +115,8 @@ class ObserverGains:
     morph), half the bound, and dominates |xi| = |A x + d| (eq 69: a few rad/s^2 here). The
     observer must track all of ``xi``, not only ``d``, so its lag matters in the q channel, where
     ``A_q x`` is large: phi = 50 left an RMS error of 20 % of the eq-82 amplitude there, 100
-    leaves 6 % (``paper-hybrid``, nominal inertia).
+    leaves 6 % (``paper-hybrid``, nominal inertia). At another dt, :meth:`for_design` keeps
+    ``phi dt`` at 1.
     """
 
     phi: tuple[float, float, float] = (100.0, 100.0, 100.0)  # eq 62, units of xdot

@@ -4,9 +4,11 @@ Conditions: ``pitch-hybrid`` on ``preset="remark1"`` and at dt = 0.005, 0.01, 0.
 The paper's literal controllers need only build and run (they may lose control on the
 infeasible paper task); the feasible-task controllers must hold control over a 3 s episode with
 the theta error bounded over its last 0.5 s. Measured (seeds 0-3, largest ``|theta - theta_c|``
-over the last 0.5 s): at dt = 0.05 s, where every bandwidth is a fifth of its 0.01 s value,
-repair 4.3e-3, LQR 1.0e-2, PID 1.2e-2 rad; elsewhere below 2e-3 rad. The bound, 0.02 rad, is a
-third of the 3.27 deg step: it fails on a loop that diverges or oscillates, not on a slow one.
+over the last 0.5 s of 3 s / of the full 20 s episode): at dt = 0.05 s, where every scaled
+bandwidth is a fifth of its 0.01 s value, repair 4.3e-3 / 1.7e-3, LQR 1.0e-2 / 1.6e-2, PID
+1.2e-2 / 1.0e-2 rad (the PID's slower loops leave the eq-82 disturbance as a +-0.012 rad ripple);
+at dt = 0.02 s and on ``remark1`` below 2e-3 rad; no episode lost control. The bound, 0.02 rad,
+a third of the 3.27 deg step, fails on a loop that diverges or oscillates, not on a slow one.
 """
 
 from __future__ import annotations
