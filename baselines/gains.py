@@ -15,6 +15,14 @@ The repair's and the textbook baselines' gains are design choices, each field sa
 chosen; figures they reach are in the docstrings of the controllers and in their tests. None is
 tuned toward the paper's Table 4.
 
+Each default is stated for Table 2's area and the control step of 0.01 s at which it was
+chosen. A controller built without explicit gains takes them from its design model through the
+class's ``for_design``: the harmonic rule uses the model's ``S``, and every bandwidth that a
+discrete step limits (observer switching gains, the repair's theta loop and observer, the PID
+loops) is scaled by :func:`bandwidth_scale`, ``min(1, 0.01 s / dt)``, so ``bandwidth * dt`` never
+exceeds its value at 0.01 s. The printed K = diag(40, 0.6, 40) is kept at every dt (literal).
+Explicit gains are used as given and checked against the model.
+
 Validation that needs only the numbers (signs, finiteness) is done here; validation that needs
 the design model (``phi dt < 2``, Hurwitz reference model, positive-definite P) is done when a
 controller is built. Both raise ``ValueError`` naming the offending value.
@@ -25,8 +33,26 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-#: Reference area used by the harmonic-gain rule (Table 2), m^2.
+from hfv_gym import DesignModel
+
+#: Table 2's reference area, m^2: the harmonic rule's area in the defaults of the dataclasses
+#: (each ``for_design`` uses the design model's ``S`` instead).
 S_REF = 27.03
+#: Control step at which the continuous-time bandwidths below were chosen, s.
+DESIGN_DT = 0.01
+
+
+def bandwidth_scale(dt: float) -> float:
+    """Factor on the bandwidths chosen at ``DESIGN_DT`` for a control step ``dt``.
+
+    A loop stepped at ``dt`` (forward Euler, or a zero-order hold) keeps its discrete poles only
+    while ``bandwidth * dt`` stays where it was designed: at a longer step every bandwidth shrinks
+    by ``DESIGN_DT / dt`` (so ``bandwidth * dt`` is as at 0.01 s), at a shorter one it is kept.
+    Raises ``ValueError`` for a ``dt`` that is not finite and > 0.
+    """
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+    return min(1.0, DESIGN_DT / dt)
 
 
 def _check_nonnegative(obj, *names: str) -> None:
@@ -71,6 +97,12 @@ class NDIGains:
         _check_triples(self)
         _check_nonnegative(self, "w", "w_hvs")
 
+    @classmethod
+    def for_design(cls, design: DesignModel) -> NDIGains:
+        """The printed K with the harmonic rule on ``design``'s area: ``w_hvs = w / S``."""
+        w = cls().w
+        return cls(w=w, w_hvs=tuple(wi / design.params.S for wi in w))
+
 
 @dataclass(frozen=True)
 class ObserverGains:
@@ -83,7 +115,8 @@ class ObserverGains:
     morph), half the bound, and dominates |xi| = |A x + d| (eq 69: a few rad/s^2 here). The
     observer must track all of ``xi``, not only ``d``, so its lag matters in the q channel, where
     ``A_q x`` is large: phi = 50 left an RMS error of 20 % of the eq-82 amplitude there, 100
-    leaves 6 % (``paper-hybrid``, nominal inertia).
+    leaves 6 % (``paper-hybrid``, nominal inertia). At another dt, :meth:`for_design` keeps
+    ``phi dt`` at 1.
     """
 
     phi: tuple[float, float, float] = (100.0, 100.0, 100.0)  # eq 62, units of xdot
@@ -100,6 +133,13 @@ class ObserverGains:
             raise ValueError(
                 f"ObserverGains.switching must be 'tanh' or 'sign', got {self.switching!r}"
             )
+
+    @classmethod
+    def for_design(cls, design: DesignModel) -> ObserverGains:
+        """The defaults on ``design``: ``phi`` scaled by :func:`bandwidth_scale` of its ``dt``
+        (``phi dt`` stays 1 at dS = 0, half the Euler bound) and ``k_hvs = phi / S``."""
+        phi = 100.0 * bandwidth_scale(design.dt)
+        return cls(phi=(phi,) * 3, k_hvs=(phi / design.params.S,) * 3)
 
 
 @dataclass(frozen=True)
@@ -188,6 +228,22 @@ class RepairGains:
                         "observer_boundary_layer")  # fmt: skip
         _check_nonnegative(self, "omega_hvs")
 
+    @classmethod
+    def for_design(cls, design: DesignModel) -> RepairGains:
+        """The defaults on ``design``: every bandwidth scaled by :func:`bandwidth_scale` of its
+        ``dt`` (the theta loop's ``omega`` and the observer's ``w``, ``phi1 = 2 w``,
+        ``phi2 = w^2``), so the discrete loop and observer poles stay those chosen at 0.01 s, and
+        ``omega_hvs = omega / S``."""
+        c = bandwidth_scale(design.dt)
+        default = cls()
+        omega = default.omega * c
+        return cls(
+            omega=omega,
+            omega_hvs=omega / design.params.S,
+            observer_phi1=tuple(p * c for p in default.observer_phi1),
+            observer_phi2=tuple(p * c * c for p in default.observer_phi2),
+        )
+
 
 #: The repair's adaptation: the printed R gains with a dead zone against sensor noise and a
 #: normalisation 40 times tighter than the paper controllers' (a step corrects at most 0.5 % of
@@ -253,3 +309,18 @@ class PIDGains:
             raise ValueError(
                 f"PIDGains.setpoint_weight must be in [0, 1], got {self.setpoint_weight!r}"
             )
+
+    @classmethod
+    def for_design(cls, design: DesignModel) -> PIDGains:
+        """The defaults on ``design``: both loops' bandwidths scaled by :func:`bandwidth_scale` of
+        its ``dt``, the
+        proportional gains (rad/s) by it, the integral gains (rad/s^2) by its square, so the
+        crossovers and the integral zeros keep their ratios and ``kp_q dt`` stays 0.8."""
+        c = bandwidth_scale(design.dt)
+        default = cls()
+        return cls(
+            kp_theta=default.kp_theta * c,
+            ki_theta=default.ki_theta * c * c,
+            kp_q=default.kp_q * c,
+            ki_q=default.ki_q * c * c,
+        )
