@@ -9,8 +9,8 @@ from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-from hfv_gym.util.atomic import atomic_write
 from agents.checkpoints import checkpoint_steps, prune, save_checkpoint
+from hfv_gym.util.atomic import atomic_write
 
 # checkpoint_steps is re-exported: agents.sweep reads the run's checkpoints through this module.
 __all__ = [

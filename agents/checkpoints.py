@@ -20,8 +20,8 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from hfv_gym.util.atomic import atomic_write
 from agents.manifest import sha256
+from hfv_gym.util.atomic import atomic_write
 
 PREFIX = "steps_"
 PARTIAL_PREFIX = ".partial-"

@@ -65,8 +65,12 @@ def _compile_variants(threads: int) -> dict:
 
     from hfv_gym import step
 
-    source = inspect.getsource(step).replace("cache=True", "cache=False").replace(
-        "import Batched, compiled", "import uncached_batched as Batched, uncached as compiled"
+    source = (
+        inspect.getsource(step)
+        .replace("cache=True", "cache=False")
+        .replace(
+            "import Batched, compiled", "import uncached_batched as Batched, uncached as compiled"
+        )
     )
     variants = {"the compiled pass": step.advance_envs_threaded if threads > 1 else
                 step.advance_envs}  # fmt: skip
