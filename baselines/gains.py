@@ -292,8 +292,8 @@ class PIDGains:
     Loop-shaping rules, applied on the nominal model: inner q loop bandwidth ``kp_q`` = 80 rad/s,
     inner integral zero a decade below it (``ki_q / kp_q`` = 6.25 rad/s); outer crossover
     ``kp_theta`` = 25 rad/s, about a third of the inner bandwidth, outer integral zero at
-    6 rad/s; setpoint weight 0.7 against the zero's overshoot. On pitch-nominal this gave
-    theta IAE 0.0030 rad s with 0.13 % overshoot (outer 20 / 100 gave 0.0033 with 2.8 %).
+    6 rad/s; setpoint weight 0.7 against the zero's overshoot. On pitch-nominal the quick suite
+    measures a median theta IAE of 0.00324 rad s (``hfv-bench run --quick``).
     """
 
     kp_theta: float = 25.0  # outer proportional, (rad/s)/rad

@@ -18,9 +18,9 @@ command saturates and integrating would push it further into the limit (the inne
 on the sign of its own contribution, the outer one on the sign its contribution reaches the
 elevator with). The setpoint weight ``b`` keeps the integrator's zero from causing overshoot.
 
-Measured on ``pitch-hybrid`` (seeds 0-9): theta IAE 0.0086 rad s, 2 % settling 0.16-0.17 s,
-overshoot 0.8 %, steady-state error 3.0e-4 rad: the outer integrator rejects the unmatched
-theta disturbance only slowly.
+Measured by the quick suite (``hfv-bench run --quick``, ``pitch-hybrid`` seeds 0-7): median theta
+IAE 0.0089 rad s, 2 % settling 0.17 s, overshoot 0.8 %: the outer integrator rejects the
+unmatched theta disturbance only slowly.
 """
 
 from __future__ import annotations

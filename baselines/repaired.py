@@ -32,11 +32,11 @@ lumped disturbance: eq 82's ``d`` plus whatever inertia and ``d_mu*`` mismatch t
 has not removed. Saturation needs no anti-windup: nothing integrates the tracking error, and the
 observer and the reference model see the deflection actually applied.
 
-Measured (``pitch-hybrid``, seeds 0-9; IAE as in ``tests/baselines_support.py``): theta IAE
-0.00289 rad s (0.002887-0.002907), 2 % settling 0.13 s, overshoot 0.08-0.37 %, steady-state error
-3.5e-5 rad; the initial command uses 97 % of the 10 deg limit, then the elevator moves smoothly
-(no chattering: total variation under 0.05 rad after 0.5 s, morph included). On ``train`` and
-``heldout`` (seeds 0-9) no episode is lost; theta IAE 0.0061 and 0.0164 rad s.
+Measured by the quick suite (``hfv-bench run --quick``, ``pitch-hybrid`` seeds 0-7, metrics of
+:mod:`hfv_gym.metrics`): median theta IAE 0.00317 rad s, 2 % settling 0.13 s, overshoot
+0.08 %; the initial command uses 97 % of the 10 deg limit, then the elevator moves smoothly (no
+chattering: total variation under 0.05 rad after 0.5 s, morph included,
+``tests/test_baselines_behaviour.py``). On ``heldout`` no episode is lost; theta IAE 0.0203.
 
 What the adaptation adds here was measured and is nothing: the observer already absorbs the
 inertia mismatch, and the whole effect of a +-30 % inertia on this controller's IAE is about 3 %.

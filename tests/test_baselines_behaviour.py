@@ -1,9 +1,8 @@
 """Closed-loop behaviour on the feasible tasks and the paper's claims, measured and pinned.
 
-Bounds are the measured figures (seeds 0-9, ``docs/model.md`` 6 conditions) with margin; none
-comes from the paper's Table 4. Measured on ``pitch-hybrid`` (theta IAE rad s, 2 % settling s,
-overshoot %, steady-state error rad): repair 0.00289 / 0.13 / <= 0.37 / 3.5e-5; LQR 0.00366 /
-0.17-0.18 / 0.24 / 7.8e-5; PID 0.0086 / 0.16-0.17 / 0.83 / 3.0e-4.
+Bounds are measured figures with margin; none comes from the paper's Table 4. The figures
+themselves are the quick suite's (``hfv-bench run --quick``: median theta IAE on ``pitch-hybrid``,
+seeds 0-7, repair 0.00317, LQR 0.00394, PID 0.0089 rad s), computed by :mod:`hfv_gym.metrics`.
 """
 
 from __future__ import annotations
