@@ -116,6 +116,12 @@ class Scenario:
             )
         if abs(self.d_mu_deg.low) > 5.0 or abs(self.d_mu_deg.high) > 5.0:
             raise ValueError(f"|d_mu*| must be <= 5 deg (eq 15), got {self.d_mu_deg}")
+        if self.sensor_noise.low < 0:
+            raise ValueError(f"sensor_noise must be >= 0, got {self.sensor_noise}")
+        if self.disturbance_frequency.low < 0:
+            raise ValueError(
+                f"disturbance_frequency must be >= 0, got {self.disturbance_frequency}"
+            )
         if abs(self.morph_fraction.low) > 1.0 or abs(self.morph_fraction.high) > 1.0:
             raise ValueError(f"|morph_fraction| must be <= 1 (eq 17), got {self.morph_fraction}")
         if not (self.duration > 0):

@@ -343,9 +343,10 @@ MODE_RESTART = 3  # environments in mask: the next episode from the pool (SAME_S
 def _advance_range(mode, lo, hi, a, mask, E, pool, S, K, flags, nkey, cfg, obs, rewards, term,
                    trunc, info):  # fmt: skip
     """One pass over environments ``lo`` .. ``hi - 1`` (``mode``: ``MODE_*``); returns
-    ``(pending, done, starving)``: steps that overlap the morph (``flags[pending]``; only the
-    action is applied; the caller integrates them and calls again with ``MODE_FINISH``),
-    episodes that ended, environments that used their last prefetched episode."""
+    ``(pending, done, starving, non_finite)``: steps that overlap the morph (``flags[pending]``;
+    only the action is applied; the caller integrates them and calls again with
+    ``MODE_FINISH``), episodes that ended, environments that used their last prefetched episode,
+    episodes that ended because their state is no longer finite."""
     # The configuration, hoisted out of the loop.
     dt = cfg[_C.dt]
     limit = cfg[_C.limit]
@@ -372,6 +373,7 @@ def _advance_range(mode, lo, hi, a, mask, E, pool, S, K, flags, nkey, cfg, obs, 
     pending = 0
     done = 0
     starving = 0
+    non_finite = 0
     for i in range(lo, hi):
         # -- start an episode, or advance the plant -------------------------------------------
         at_reset = False
@@ -426,9 +428,11 @@ def _advance_range(mode, lo, hi, a, mask, E, pool, S, K, flags, nkey, cfg, obs, 
         trunc[i] = truncated
         if terminated or truncated:
             done += 1
+            if terminated and not (math.isfinite(S[_S.z, i]) and math.isfinite(S[_S.z + 2, i])):
+                non_finite += 1
             if not same_step:
                 flags[_F.autoreset, i] = 1
-    return pending, done, starving
+    return pending, done, starving, non_finite
 
 
 _advance_range_inline = nb.njit(cache=True, inline="always")(_advance_range)
@@ -437,7 +441,8 @@ _advance_range_inline = nb.njit(cache=True, inline="always")(_advance_range)
 def _advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, obs, rewards, term, trunc,
                   info, counts):  # fmt: skip
     """:func:`_advance_range` over every environment, in ``len(counts)`` ranges (in parallel in
-    the threaded variant); range ``c`` leaves its ``(pending, done, starving)`` in ``counts[c]``.
+    the threaded variant); range ``c`` leaves its ``(pending, done, starving, non_finite)`` in
+    ``counts[c]``.
     Returns the index + 1 of the first non-finite action (then nothing has changed), else 0."""
     N = S.shape[1]
     if mode == MODE_STEP:
@@ -449,12 +454,13 @@ def _advance_envs(mode, a, mask, E, pool, S, K, flags, nkey, cfg, obs, rewards, 
     for c in nb.prange(chunks):  # a plain range on one thread
         lo = c * size
         hi = min(N, lo + size)
-        pending, done, starving = _advance_range_inline(
+        pending, done, starving, non_finite = _advance_range_inline(
             mode, lo, hi, a, mask, E, pool, S, K, flags, nkey, cfg, obs, rewards, term, trunc, info
         )
         counts[c, 0] = pending
         counts[c, 1] = done
         counts[c, 2] = starving
+        counts[c, 3] = non_finite
     return 0
 
 

@@ -146,9 +146,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._nkey = np.zeros(N, dtype=np.uint64)
         self._no_actions = np.zeros(N)
         self._no_mask = np.zeros(N, dtype=bool)
-        # (pending, done, starving) of each range of the pass.
-        self._counts = np.zeros((1, 3), dtype=np.int64)
-        self._counts_threaded = np.zeros((self.CHUNKS_PER_THREAD * self._threads, 3), np.int64)
+        # (pending, done, starving, non-finite) of each range of the pass.
+        self._counts = np.zeros((1, 4), dtype=np.int64)
+        self._counts_threaded = np.zeros((self.CHUNKS_PER_THREAD * self._threads, 4), np.int64)
         self._pool_records = np.zeros((self._Q, N, T.n_rows))  # slot, environment, field
         self._pool = self._pool_records.transpose(0, 2, 1)
         self._started = False  # reset() has run
@@ -294,8 +294,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         scenario, cfg = self.config.scenario, self.config
         keys = self._K[COUNTERS.at.key, idx]
         U = kernel.uniforms(keys, episodes, scenario.n_uniforms, self._threads)
+        # Drawn episodes meet validate_draws' rules by construction (Scenario.__post_init__
+        # bounds every range), so only forced draws are checked: this runs on every refill.
         draws = scenario.sample_batch(U, cfg.params)
-        validate_draws(cfg, draws)
         return self._table.build(cfg, draws, self._threads)
 
     def _refill(self, first: int, last: int) -> None:
@@ -353,8 +354,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         if pending:
             self._morph()
             done += self._advance(kernel.MODE_FINISH, self._no_mask, *out)[2]
-        if done:
-            self._warn_non_finite(out[2], out[4])
         return (*out, done, starving)
 
     # -- pieces ------------------------------------------------------------------------------
@@ -384,8 +383,12 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         )  # fmt: skip
         if bad:
             return bad, 0, 0, 0
-        pending, done, starving = counts.sum(axis=0).tolist() if len(counts) > 1 else counts[0]
-        return 0, int(pending), int(done), int(starving)
+        pending, done, starving, non_finite = (
+            counts.sum(axis=0).tolist() if len(counts) > 1 else counts[0].tolist()
+        )
+        if non_finite:
+            self._warn_non_finite(terminated, info)
+        return 0, pending, done, starving
 
     def _morph(self) -> None:
         """Integrate the steps the pass left pending (they overlap the morph of eq 80); once the
@@ -416,12 +419,12 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     def _warn_non_finite(self, terminated: np.ndarray, info: np.ndarray) -> None:
         state = info[:, INFO.slice("state")]
         lost = terminated & ~np.isfinite(state).all(axis=1)
-        if lost.any():
+        if lost.any():  # the pass counted them: say which
             warnings.warn(
                 f"sub-environment(s) {np.flatnonzero(lost).tolist()} reached a non-finite state "
                 f"(state {state[lost][0].tolist()}): the episode ends as a loss of control",
                 RuntimeWarning,
-                stacklevel=3,
+                stacklevel=4,
             )
 
     def _info_from(self, buffer: np.ndarray) -> dict:
