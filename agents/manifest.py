@@ -14,11 +14,11 @@ recomputed without re-shipping the agent.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
 from hfv_gym.util.atomic import atomic_write
+from hfv_gym.util.checksums import sha256_file as sha256
 
 MANIFEST = "manifest.json"
 METADATA = "metadata.json"
@@ -55,14 +55,6 @@ def agent_facts(metadata, source: Path) -> dict:
         "observation_labels": list(metadata["observation_labels"]),
         "observation_shape": list(metadata["observation_shape"]),
     }
-
-
-def sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def read_json_object(path: Path) -> dict:

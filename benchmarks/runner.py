@@ -41,6 +41,7 @@ from benchmarks.suite import Suite
 from hfv_gym.core import DesignModel, design_model, make_config
 from hfv_gym.scenarios import Scenario
 from hfv_gym.util.atomic import atomic_write
+from hfv_gym.util.checksums import sha256_file
 from hfv_gym.util.executors import Executor, SerialExecutor
 from hfv_gym.util.process_pool import ProcessPool
 from hfv_gym.util.ray_tasks import RayExecutor
@@ -227,14 +228,6 @@ def make_executor(workers: int, ray: str | None = None) -> Executor:
 
 
 # -- the results store -----------------------------------------------------------------------
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def read_manifest(path: Path) -> dict[str, dict]:

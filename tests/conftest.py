@@ -1,6 +1,7 @@
 """Shared test helpers."""
 
 import numpy as np
+import pytest
 from scipy.signal import place_poles
 
 from hfv_gym import linear_model, make_params
@@ -16,3 +17,13 @@ def stabilising_action(obs: np.ndarray) -> np.ndarray:
     e = np.deg2rad(np.stack([obs[:, 0], obs[:, 1], obs[:, 2] - obs[:, 5]], axis=1))
     u = -(e @ GAIN)
     return np.clip(u / np.deg2rad(10.0), -1, 1)[:, None].astype(np.float32)
+
+
+@pytest.fixture
+def numba_threads():
+    """Restore numba's thread count after a test that sets it; yields numba's own count."""
+    import numba
+
+    before = numba.get_num_threads()
+    yield numba.config.NUMBA_NUM_THREADS
+    numba.set_num_threads(before)

@@ -30,14 +30,6 @@ def test_expm6_matches_scipy_on_plant_maps_and_general_matrices():
     assert np.array_equal(out[0], np.eye(6))
 
 
-@pytest.fixture
-def numba_threads():
-    """Restore numba's thread count after a test that sets it."""
-    before = expm.nb.get_num_threads()
-    yield expm.nb.config.NUMBA_NUM_THREADS
-    expm.nb.set_num_threads(before)
-
-
 def test_zoh_maps_are_the_exponential_of_the_augmented_matrix_written_in_place(numba_threads):
     """The fused maps (zoh_transition with numba, computed ZOH_LANES at a time) equal
     expm6_stack on the augmented matrix bit for bit, on one thread or all, written into a

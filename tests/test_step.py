@@ -198,14 +198,6 @@ def test_threaded_step_gives_the_serial_results(n, steps):
         assert np.array_equal(i1["state"], i2["state"])
 
 
-@pytest.fixture
-def numba_threads():
-    """Restore numba's thread count after a test that sets it."""
-    before = step.nb.get_num_threads()
-    yield step.nb.config.NUMBA_NUM_THREADS
-    step.nb.set_num_threads(before)
-
-
 def test_threads_by_default_only_for_large_batches(numba_threads):
     large = HFVVectorEnv.THREADS_FROM_NUM_ENVS
     assert HFVVectorEnv(num_envs=large - 1).num_threads == 1
