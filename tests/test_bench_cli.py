@@ -194,7 +194,7 @@ def test_a_scenario_file_runs_as_a_one_scenario_suite(tmp_path, capsys):
     [
         ("durration: 2.0", "unknown field 'durration'"),
         ("duration: soon", "field 'duration' must be a number, got 'soon'"),
-        ("sensor_noise: -1.0", "sensor_noise must be >= 0, got np.float64(-1.0)"),
+        ("sensor_noise: -1.0", "sensor_noise must be >= 0, got Range(low=-1.0, high=-1.0)"),
     ],
 )
 def test_a_bad_scenario_file_is_refused_naming_the_field_or_value(tmp_path, capsys, line, message):

@@ -63,7 +63,7 @@ def test_a_json_file_without_a_base_gives_every_field(tmp_path):
         ({"preset": "mars"}, "unknown preset 'mars'"),
         (
             {"sensor_noise": -1e-3},
-            r"at the ends of its ranges: .*sensor_noise must be >= 0.*-0.001",
+            r"sensor_noise must be >= 0.*-0.001",
         ),
         ({"inertia_spread": True}, "field 'inertia_spread' must be a number, got True"),
         ({"base": "mars"}, "'base' must name a built-in scenario, got 'mars'"),
