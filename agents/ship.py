@@ -24,6 +24,7 @@ from pathlib import Path
 
 from agents.manifest import write_manifest
 from agents.registry import TRAINED_DIR
+from hfv_gym.util.atomic import replace_folder
 
 
 def ship(run_dir: str | Path, name: str, which: str = "best", dest: Path = TRAINED_DIR) -> Path:
@@ -78,13 +79,7 @@ def _copy_run(run_dir: Path, which: str, model: Path, normalizer: Path, meta_pat
 def _replace_folder(new: Path, out: Path) -> None:
     """Put the folder ``new`` at ``out``; an existing ``out`` is moved aside first, then removed."""
     os.chmod(new, 0o755)  # mkdtemp makes it private
-    if out.exists():
-        old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old."))
-        os.replace(out, old / out.name)
-        os.replace(new, out)
-        shutil.rmtree(old)
-    else:
-        os.replace(new, out)
+    replace_folder(new, out)
 
 
 def _tensorboard_curve(tb_dir: Path, tag: str) -> list[tuple[int, float]]:

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import io
 import os
-import shutil
 import tarfile
 import tempfile
 from pathlib import Path
+
+from hfv_gym.util.atomic import replace_folder
 
 
 def pack(run_dir: Path) -> bytes:
@@ -30,13 +31,7 @@ def unpack(archive: bytes, run_dir: Path) -> None:
             tar.extractall(tmp, filter="data")  # no absolute paths, links out, devices
         except TypeError:  # a Python before the tarfile filters (3.10.11 and older)
             tar.extractall(tmp)
-    if run_dir.exists():
-        old = Path(tempfile.mkdtemp(dir=run_dir.parent, prefix=f".{run_dir.name}.old."))
-        os.replace(run_dir, old / run_dir.name)
-        os.replace(tmp, run_dir)
-        shutil.rmtree(old)
-    else:
-        os.replace(tmp, run_dir)
+    replace_folder(tmp, run_dir)
 
 
 def write_probe(runs_dir: Path) -> Path:

@@ -22,3 +22,20 @@ def atomic_write(path: Path, data: bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def replace_folder(new: Path, out: Path) -> None:
+    """Put the folder ``new`` at ``out`` (same file system): an existing ``out`` is moved aside
+    first, then removed, so ``out`` is never half-written."""
+    import os
+    import shutil
+    import tempfile
+
+    new, out = Path(new), Path(out)
+    if out.exists():
+        old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old."))
+        os.replace(out, old / out.name)
+        os.replace(new, out)
+        shutil.rmtree(old)
+    else:
+        os.replace(new, out)
