@@ -1,20 +1,26 @@
 """The tidy metric rows of a recorded trajectory, scored by :mod:`hfv_gym.metrics`.
 
 Each episode of a :class:`~benchmarks.rollout.Trajectory` gives ``(channel, metric, value)``
-rows: the tracking metrics of every tracked channel, the control metrics of the elevator and the
-episode's outcome. The definitions, units and the loss-of-control rule are those of
+rows: the tracking metrics of every tracked channel, the control metrics of the elevator, the
+constraint metrics against the scenario's limits and the episode's outcome. The definitions, units and the loss-of-control rule are those of
 :mod:`hfv_gym.metrics`.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from hfv_gym.metrics import (
     CHANNELS,
     channel_metrics,
     control_effort,
+    load_factor,
     lost_control_cost,
+    peak,
     peak_deflection,
+    rate_limit_time,
     saturation_time,
+    time_beyond,
     total_variation,
 )
 
@@ -37,11 +43,34 @@ def episode_metrics(trajectory, i: int) -> list[tuple[str, str, float]]:
         "control_tv": total_variation(trajectory.elevator[:n, i]),
         "saturation_time": saturation_time(u, trajectory.elevator_limit, trajectory.dt),
     }
+    rate = np.diff(trajectory.elevator[:n, i]) / trajectory.dt  # backward difference per step
+    control["rate_limit_time"] = rate_limit_time(rate, trajectory.elevator_rate_limit, trajectory.dt)
     rows += [("elevator", metric, lost_control_cost(v, lost)) for metric, v in control.items()]
     rows.append(("elevator", "peak_deflection", peak_deflection(u)))
+    rows.append(("elevator", "peak_rate", peak(rate)))
+    rows += [("constraint", m, v) for m, v in constraint_metrics(trajectory, i, n, lost).items()]
     rows.append(("episode", "loss_of_control", float(lost)))
     rows.append(("episode", "return", float(trajectory.reward[: n - 1, i].sum())))
     return rows
+
+
+def constraint_metrics(trajectory, i: int, n: int, lost: bool) -> dict[str, float]:
+    """The constraint metrics of episode ``i`` (its ``n`` recorded rows), against the limits of
+    its scenario (``trajectory.constraints``)."""
+    x = trajectory.state[:n, i]
+    limits = trajectory.constraints
+    dt = trajectory.dt
+    held = trajectory.elevator[np.minimum(np.arange(1, n + 1), n - 1), i]  # over the next step
+    nys = load_factor(
+        trajectory.params, x, held, trajectory.dS[:n, i], trajectory.draws.inertia[i],
+        trajectory.draws.d_mu[i], trajectory.disturbance[:n, i],
+    )  # fmt: skip
+    return {
+        "alpha_excess_time": lost_control_cost(time_beyond(x[1:, 0], limits.alpha, dt), lost),
+        "q_excess_time": lost_control_cost(time_beyond(x[1:, 1], limits.q, dt), lost),
+        "peak_q": peak(x[:, 1]),
+        "peak_load_factor": peak(nys),
+    }
 
 
 def trajectory_rows(trajectory) -> list[tuple[str, str, int, str, str, float]]:

@@ -16,6 +16,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from hfv_gym.constraints import Constraints
+from hfv_gym.params import VehicleParams
 from hfv_gym.scenarios import DrawBatch, Scenario, get_scenario
 from hfv_gym.vector_env import HFVVectorEnv
 
@@ -51,6 +53,9 @@ class Trajectory:
     terminated: np.ndarray  # (N,) bool: loss of control
     tracked: tuple[bool, bool, bool]
     elevator_limit: float  # rad
+    elevator_rate_limit: float | None  # rad/s; None: the actuator has no rate limit
+    params: VehicleParams  # the vehicle that ran (its nominal values; the draws hold the rest)
+    constraints: Constraints  # the scenario's limits of the constraint metrics
     draws: DrawBatch
     diagnostics: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (T+1, N, ...)
     predict_seconds: float = 0.0  # wall time spent in policy.predict
@@ -163,11 +168,20 @@ def rollout_batch(
             terminated=rec.terminated_any,
             tracked=scenario.tracked,
             elevator_limit=venv.config.elevator_limit,
+            elevator_rate_limit=_rate_limit(venv.config),
+            params=venv.config.params,
+            constraints=scenario.constraints,
             draws=draws[j],
             diagnostics={key: v[:cut, sl] for key, v in diagnostics.items()},
             predict_seconds=spent * len(seeds) / N,  # shared calls, split by rows
         ))  # fmt: skip
     return out
+
+
+def _rate_limit(config) -> float | None:
+    """The actuator's rate limit, rad/s (None: none)."""
+    actuator = getattr(config, "actuator", None)
+    return actuator.rate_limit if actuator is not None else config.elevator_rate_limit
 
 
 def _seeds(seeds) -> np.ndarray:

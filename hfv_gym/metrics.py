@@ -32,13 +32,22 @@ Conventions (stated once, used everywhere):
 - control total variation: ``sum |delta_e[k+1] - delta_e[k]|`` (rad): chattering.
 - peak deflection ``max |delta_e|`` (rad); time in saturation: time with ``|delta_e|`` at the
   position limit (within 0.1 %), s.
+- constraint metrics, against the limits the scenario names (:mod:`hfv_gym.constraints`): time
+  beyond the alpha and the q limit (``|x| > limit``), counted over the samples after each step,
+  each standing for one ``dt``, s; peak ``|q|`` (rad/s); time at the elevator's rate limit
+  (``|delta_e[k] - delta_e[k-1]| / dt`` within ``LIMIT_TOLERANCE`` = 0.1 % of the limit, the
+  tolerance of time in saturation; NaN when the actuator has no rate limit), s; peak ``|rate|``
+  (rad/s); peak ``|Nys|``, the normal load factor of eq 78 (g) with ``alphadot`` and ``qdot`` the
+  true state derivative of the plant that ran (its inertia, ``d_mu*``, ``dS(t)`` and ``d(t)``).
 - loss of control: 1 if the episode terminated (``|alpha|`` or ``|theta|`` past its limit), else 0;
   its mean over seeds is the loss-of-control rate.
 
 An episode that lost control scores ``inf`` on every lower-is-better cost (settling, rise,
-overshoot, steady-state error, IAE, ITAE, effort, total variation, time in saturation), as the
+overshoot, steady-state error, IAE, ITAE, effort, total variation, the times in saturation, at
+the rate limit and beyond a constraint), as the
 paper's Table 4 writes a divergent scheme's error as infinite: a truncated integral would reward
-crashing early. Its peak deflection and return are what was recorded.
+crashing early. Its peaks (deflection, rate, ``|q|``, load factor) and return are what was
+recorded.
 
 An episode's samples are the rows the environment reports while it is alive: the reset's row at
 ``t = 0``, then one row after each step, the row of a termination included (``k dt``,
@@ -52,6 +61,9 @@ import math
 
 import numpy as np
 
+from hfv_gym.params import VehicleParams
+from hfv_gym.plant import linear_model, normal_overload, outputs
+
 CHANNELS = ("alpha", "q", "theta")
 DEG = math.pi / 180.0
 MIN_STEP = 0.1 * DEG  # smallest reference change treated as a step, rad (or rad/s)
@@ -59,6 +71,7 @@ E_SS_WINDOW = 2.0  # s
 SETTLING_BANDS = (0.02, 0.05)
 RISE_LIMITS = (0.1, 0.9)
 SATURATION_TOLERANCE = 1e-3  # relative to the position limit
+LIMIT_TOLERANCE = SATURATION_TOLERANCE  # "at a limit" of the actuator: within 0.1 % of it
 
 #: metric -> (channel kind, unit, description); the tidy table's vocabulary.
 METRICS: dict[str, tuple[str, str, str]] = {
@@ -73,6 +86,12 @@ METRICS: dict[str, tuple[str, str, str]] = {
     "control_tv": ("elevator", "rad", "total variation of delta_e (chattering)"),
     "peak_deflection": ("elevator", "rad", "max |delta_e|"),
     "saturation_time": ("elevator", "s", "time at the elevator position limit"),
+    "rate_limit_time": ("elevator", "s", "time at the elevator rate limit (NaN: none)"),
+    "peak_rate": ("elevator", "rad/s", "max |d delta_e / dt| (backward difference)"),
+    "alpha_excess_time": ("constraint", "s", "time with |alpha| beyond the scenario's limit"),
+    "q_excess_time": ("constraint", "s", "time with |q| beyond the scenario's limit"),
+    "peak_q": ("constraint", "rad/s", "max |q|"),
+    "peak_load_factor": ("constraint", "g", "max |Nys| (eq 78)"),
     "loss_of_control": ("episode", "1", "1 if the episode terminated (loss of control)"),
     "return": ("episode", "1", "sum of rewards (higher is better)"),
 }
@@ -171,6 +190,38 @@ def saturation_time(
 ) -> float:
     """Time the deflection sits at the position limit (``|u| >= (1 - tolerance) limit``), s."""
     return float(np.count_nonzero(np.abs(u) >= (1.0 - tolerance) * limit) * dt)
+
+
+def time_beyond(x: np.ndarray, limit: float, dt: float) -> float:
+    """Time with ``|x| > limit``: samples beyond it, each standing for one step ``dt``, s."""
+    return float(np.count_nonzero(np.abs(x) > limit) * dt)
+
+
+def peak(x: np.ndarray) -> float:
+    """``max |x|`` (0 for no samples)."""
+    return float(np.max(np.abs(x))) if len(x) else 0.0
+
+
+def rate_limit_time(
+    rate: np.ndarray, limit: float | None, dt: float, tolerance: float = LIMIT_TOLERANCE
+) -> float:
+    """Time the deflection moves at the rate limit (``|rate| >= (1 - tolerance) limit``), s;
+    NaN for an actuator without one (``limit`` None): there is no limit to be at."""
+    if limit is None:
+        return math.nan
+    return float(np.count_nonzero(np.abs(rate) >= (1.0 - tolerance) * limit) * dt)
+
+
+def load_factor(
+    params: VehicleParams, x: np.ndarray, u: np.ndarray, dS, inertia, d_mu, d: np.ndarray
+) -> np.ndarray:
+    """Eq 78's normal load factor ``Nys`` (g) at samples of state ``x (n, 3)``, with ``u (n,)``
+    the deflection held over the step that starts at each sample, ``dS (n,)`` the area change,
+    ``d (n, 3)`` the disturbance, and the plant's own ``inertia`` and ``d_mu`` (kg m^2, rad).
+    ``alphadot`` and ``qdot`` are the true state derivative (eq 57 through eq 2's outputs)."""
+    A, B = linear_model(params, dS, inertia, d_mu)
+    y = outputs(A, B, x, u, d)
+    return normal_overload(params, x[..., 1], y[..., 0], y[..., 4])
 
 
 # -- segments and whole episodes -------------------------------------------------------------

@@ -10,6 +10,7 @@ so a field added to the record is a key of the file with nothing to add here::
     morph_time: [1.5, 2.5]       # a range is [low, high] or one number; null: no morph
     sensor_noise: 1.0e-3
     random_commands: {n_steps: [1, 2], value_deg: [-3, 3]}
+    constraints: {alpha_deg: 4.0, q_deg_s: 15.0}   # limits of the constraint metrics
 
 Without ``base``, the fields ``Scenario`` requires (``name``, ``description``, ``tracked``) must be
 given. An unknown key, a value of the wrong type or a value the scenario refuses raises a
@@ -29,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from hfv_gym.core import make_config, validate_draws
+from hfv_gym.constraints import Constraints
 from hfv_gym.scenarios import SCENARIOS, RandomCommands, Range, Scenario
 
 #: The key naming a built-in scenario to start from.
@@ -149,10 +151,10 @@ def _convert(key: str, value, kind):
         (kind,) = options
     if kind is Range:
         return _range(key, value)
-    if kind is RandomCommands:
+    if kind in (RandomCommands, Constraints):
         if not isinstance(value, Mapping):
-            raise _wrong(key, value, "a mapping of the RandomCommands fields")
-        return _build(RandomCommands, _record_fields(RandomCommands, dict(value), f"{key}."))
+            raise _wrong(key, value, f"a mapping of the {kind.__name__} fields")
+        return _build(kind, _record_fields(kind, dict(value), f"{key}."))
     if kind is str:
         if not isinstance(value, str):
             raise _wrong(key, value, "a string")

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hfv_gym.constraints import Constraints
 from hfv_gym.params import PRESETS, VehicleParams
 
 DEG = math.pi / 180.0
@@ -103,6 +104,7 @@ class Scenario:
     sensor_noise: Range = Range.fixed(0.0)  # std, SI units of each state (paper: about 1e-4)
     initial_state_deg: Range = Range.fixed(0.0)  # symmetric spread of alpha0, theta0, deg
     extra: dict = field(default_factory=dict, compare=False, hash=False)  # free-form notes
+    constraints: Constraints = Constraints()  # alpha and q limits of the constraint metrics
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
