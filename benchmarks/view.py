@@ -45,7 +45,8 @@ import rerun.blueprint as rrb
 from benchmarks.rollout import Trajectory, rollout
 from hfv_gym.core import design_model, make_config
 from hfv_gym.params import PRESETS, VehicleParams
-from hfv_gym.plant import flight_path_angle, linear_model, normal_overload, outputs
+from hfv_gym.metrics import load_factor
+from hfv_gym.plant import flight_path_angle
 from hfv_gym.scenario_file import load_scenario
 from hfv_gym.scenarios import Scenario, get_scenario
 from hfv_gym.util.provenance import commit
@@ -296,11 +297,11 @@ def _overload_and_path_angle(tr: Trajectory, episode: int, params: VehicleParams
     rows = _rows(tr, episode)
     x = tr.state[rows, episode]
     held = tr.elevator[np.minimum(rows + 1, tr.n_steps), episode]
-    A, B = linear_model(
-        params, tr.dS[rows, episode], tr.draws.inertia[episode], tr.draws.d_mu[episode]
-    )
-    y = outputs(A, B, x, held, tr.disturbance[rows, episode])
-    return normal_overload(params, x[:, 1], y[:, 0], y[:, 4]), flight_path_angle(x)
+    nys = load_factor(
+        params, x, held, tr.dS[rows, episode], tr.draws.inertia[episode], tr.draws.d_mu[episode],
+        tr.disturbance[rows, episode],
+    )  # fmt: skip
+    return nys, flight_path_angle(x)
 
 
 # -- the 3D view --------------------------------------------------------------------------------
@@ -490,7 +491,8 @@ def _provenance(trajectories, episode: int, command: str | None) -> str:
 
 def make_policy(name: str, design):
     """A policy by name: the benchmark lookup (``benchmarks.policies.make_policy``): classical
-    controllers from ``baselines``, shipped agents from ``agents``; ValueError for unknown names."""
+    controllers from ``baselines``, plugins (registered ``hfv_gym.policies`` entry points and
+    ``module:factory`` specs), shipped agents from ``agents``; ValueError for unknown names."""
     from benchmarks.policies import make_policy as lookup
 
     return lookup(name, design)
@@ -504,8 +506,15 @@ def record_episodes(
     design = design_model(make_config(scenario))
     built = [(name, make_policy(name, design)) for name in policies]  # unknown names fail first
     return [
-        rollout(p, scenario, [seed], policy_name=name, max_steps=max_steps) for name, p in built
+        rollout(p, scenario, [seed], policy_name=entity_name(name), max_steps=max_steps)
+        for name, p in built
     ]
+
+
+def entity_name(name: str) -> str:
+    """A policy's name as an entity-path part: a ``module:factory`` spec's colon is not allowed
+    in one, so ``my_pkg.mod:make`` is logged as ``my_pkg.mod.make``."""
+    return name.replace(":", ".")
 
 
 def has_display() -> bool:
@@ -542,7 +551,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if not names:
             raise ValueError(f"--policies names no policy: {args.policies!r}")
-        _check_names(names)
+        _check_names([entity_name(n) for n in names])
         if args.scenario_file is not None and args.scenario is not None:
             raise ValueError("give --scenario or --scenario-file, not both")
         if args.scenario_file is not None:
