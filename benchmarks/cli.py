@@ -24,8 +24,14 @@ import sys
 import time
 from pathlib import Path
 
-from benchmarks.policies import check_names, make_policy, valid_names
-from benchmarks.runner import ResultStore, make_executor, make_units, run_units
+from benchmarks.policies import check_names, make_policy, plugin_of, valid_names
+from benchmarks.runner import (
+    ResultStore,
+    make_executor,
+    make_units,
+    run_units,
+    source_fingerprint,
+)
 from benchmarks.suite import SWEEPS, Suite, get_suite, scenario_suite
 from hfv_gym.core import design_model, make_config
 from hfv_gym.scenario_file import load_scenario
@@ -87,6 +93,20 @@ def chosen_suite(args) -> tuple[Suite, dict | None]:
     return scenario_suite(scenario, n_seeds), {"path": args.scenario_file, "sha256": digest}
 
 
+def plugin_provenance(policies) -> dict[str, dict]:
+    """Where each plugin policy of a run came from: its factory, distribution and version, and
+    the fingerprint of its source (:mod:`benchmarks.plugins`)."""
+    from benchmarks.plugins import fingerprint
+
+    out = {}
+    for name in policies:
+        plugin = plugin_of(name)
+        if plugin is not None:
+            out[name] = {"factory": plugin.value, "distribution": plugin.distribution,
+                         "version": plugin.version, "fingerprint": fingerprint(plugin)}  # fmt: skip
+    return out
+
+
 def cmd_run(args) -> int:
     import pandas as pd
 
@@ -141,7 +161,8 @@ def cmd_run(args) -> int:
         "suite": suite.name,
         "scenario_file": scenario_file,
         "config_hash": suite.config_hash(),
-        "source_fingerprint": units[0].code,
+        "source_fingerprint": source_fingerprint(),
+        "plugins": plugin_provenance(policies),
         "policies": policies,
         "scenarios": {
             s.key: {"seeds": list(s.seeds), "description": s.scenario.description}
@@ -287,8 +308,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--suite", default="full", help="suite name: full or quick (default full)")
     run.add_argument(
         "--policies",
-        help="comma-separated policy names (default: every classical "
-        "controller and every shipped agent)",
+        help="comma-separated policy names, or module:factory for a policy factory that is not "
+        "installed (default: every classical controller, registered plugin and shipped agent)",
     )
     run.add_argument(
         "--scenarios", help="comma-separated scenario keys of the suite (default: all)"

@@ -1,14 +1,7 @@
-"""Policy lookup: a classical controller by name, or a saved agent by name or path.
+"""Policies by name: classical controllers, shipped agents, plugins (:mod:`benchmarks.plugins`).
 
-``make_policy(name, design_model)`` returns an object with stable-baselines3's ``predict``:
-
-- a name from ``baselines.CONTROLLERS`` builds that controller on the design model;
-- a name from ``agents.list_agents()`` or a path to a saved agent loads it with
-  ``agents.load_agent``, which checks that the agent was made for this observation space and
-  raises ``ValueError`` saying so otherwise (the message is passed on unchanged).
-
-``agents`` is imported lazily: without it (or with none shipped) there are simply no agents.
-A stable-baselines3 model object needs no lookup: pass it to :func:`benchmarks.rollout.rollout`.
+A name is, in this order: a ``baselines`` controller, a plugin registered under the entry-point
+group ``hfv_gym.policies``, a ``module:factory`` spec, a shipped agent or a saved agent's folder.
 """
 
 from __future__ import annotations
@@ -16,6 +9,7 @@ from __future__ import annotations
 import importlib
 import os
 
+from benchmarks import plugins
 from hfv_gym import DesignModel
 
 REFERENCE_POLICY = "repaired-hybrid-ndi"
@@ -46,26 +40,53 @@ def agent_names() -> list[str]:
     return [str(a) for a in lister()]
 
 
+def plugin_table() -> tuple[dict[str, plugins.Plugin], list[str]]:
+    """The registered plugins whose names are free, and the refusals (built-in names win)."""
+    return plugins.registered(reserved=classical_names() + agent_names())
+
+
+def plugin_names() -> list[str]:
+    return list(plugin_table()[0])
+
+
 def valid_names() -> list[str]:
-    return classical_names() + agent_names()
+    return classical_names() + plugin_names() + agent_names()
 
 
 def check_names(names) -> list[str]:
     """Return ``names`` as a list or raise ValueError naming the unknown ones and the valid ones."""
     names = list(names)
     valid = set(valid_names())
-    bad = [n for n in names if n not in valid and not os.path.exists(n)]
+    bad = [n for n in names if n not in valid and not os.path.exists(n) and not plugins.is_spec(n)]
     if bad:
+        refused = plugin_table()[1]
+        note = f"; refused plugins: {refused}" if refused else ""
         raise ValueError(
-            f"unknown policy {', '.join(map(repr, bad))}; valid policies: {valid_names()}"
+            f"unknown policy {', '.join(map(repr, bad))}; valid policies: {valid_names()} "
+            f"or module:factory{note}"
         )
     return names
 
 
+def plugin_of(name: str) -> plugins.Plugin | None:
+    """The plugin a policy name stands for (registered or a spec), None for a built-in."""
+    if name in classical_names():
+        return None
+    registered = plugin_table()[0]
+    if name in registered:
+        return registered[name]
+    if plugins.is_spec(name) and not os.path.exists(name):
+        return plugins.from_spec(name)
+    return None
+
+
 def make_policy(name: str, design_model: DesignModel):
-    """The policy called ``name`` (controller name, agent name, or a saved agent's path)."""
+    """The policy called ``name`` (controller name, plugin, agent name, or a saved agent's path)."""
     if name in classical_names():
         return importlib.import_module("baselines").make_controller(name, design_model)
+    plugin = plugin_of(name)
+    if plugin is not None:
+        return plugins.build(plugin, design_model)
     agents = _agents_module()
     if agents is not None and hasattr(agents, "load_agent"):
         if name in agent_names() or os.path.exists(name):

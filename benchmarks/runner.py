@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.metrics import trajectory_rows
-from benchmarks.policies import make_policy
+from benchmarks.plugins import fingerprint
+from benchmarks.policies import make_policy, plugin_of
 from benchmarks.rollout import rollout_batch
 from benchmarks.suite import Suite
 from hfv_gym.core import DesignModel, design_model, make_config
@@ -121,6 +122,13 @@ def source_fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
+def policy_code(policy: str) -> str:
+    """A unit's code fingerprint: the project's sources, and a plugin's own source for a plugin
+    (:func:`benchmarks.plugins.fingerprint`), which lives outside the four packages."""
+    plugin = plugin_of(policy)
+    return source_fingerprint() + ("" if plugin is None else f"+{fingerprint(plugin)}")
+
+
 def make_units(suite: Suite, policies: Iterable[str]) -> list[Unit]:
     """The suite's work for ``policies`` in a fixed order: per policy and seed chunk, the
     scenarios in groups of ``suite.scenarios_per_unit``. Scenarios that duplicate another
@@ -128,6 +136,7 @@ def make_units(suite: Suite, policies: Iterable[str]) -> list[Unit]:
     records = [r for r in suite.scenarios if r.same_as is None]
     units = []
     for policy in policies:
+        code = policy_code(policy)
         for g in range(0, len(records), suite.scenarios_per_unit):
             group = records[g : g + suite.scenarios_per_unit]
             n_chunks = max(math.ceil(len(r.seeds) / suite.chunk_size) for r in group)
@@ -141,7 +150,7 @@ def make_units(suite: Suite, policies: Iterable[str]) -> list[Unit]:
                     for r in group
                     if j * suite.chunk_size < len(r.seeds)
                 )
-                units.append(Unit(policy, cells, source_fingerprint()))
+                units.append(Unit(policy, cells, code))
     return units
 
 
