@@ -5,12 +5,15 @@ hfv-bench run --policies ndi-hybrid,repaired-hybrid-ndi --workers 2 --out result
 hfv-bench run --scenario-file mine.yaml --policies lqr-integral --seeds 4   # a custom scenario
 hfv-bench run --ray local                  # the same units as Ray tasks
 hfv-bench perf --json perf.json            # the speed figures of every layer, one run
-hfv-bench report results/quick             # re-render report.md and figures, no re-run
+hfv-bench report results/quick             # re-render report.md, report.html and figures
+hfv-bench screenshot results/quick/report.html report.png   # the page in headless Chromium
+hfv-bench leaderboard add results/quick    # the run's rows into results/leaderboard.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as dt
 import hashlib
 import importlib
@@ -165,7 +168,11 @@ def cmd_run(args) -> int:
         "plugins": plugin_provenance(policies),
         "policies": policies,
         "scenarios": {
-            s.key: {"seeds": list(s.seeds), "description": s.scenario.description}
+            s.key: {
+                "seeds": list(s.seeds),
+                "description": s.scenario.description,
+                "constraints": dataclasses.asdict(s.scenario.constraints),
+            }
             for s in suite.scenarios
         },
         "seeds_summary": ", ".join(
@@ -200,12 +207,44 @@ def cmd_run(args) -> int:
         "platform": platform.platform(),
     }
     atomic_write(out / "metadata.json", json.dumps(meta, indent=1).encode())
+    write_margins(out / "margins.csv", policies, margins_design(suite))
     print_headline(out, *report.render(out, log=lambda m: print(m, file=sys.stderr)))
     print(
         f"\n{len(units)} units, {meta['env_steps']} env steps, wall {wall:.1f} s; "
         f"report: {out / 'report.md'}"
     )
     return 0
+
+
+def margins_design(suite: Suite):
+    """The design model the margins are computed on: the headline scenario's (its tracked
+    channels decide what an NDI inverts), else the suite's first scenario's."""
+    from benchmarks.report import HEADLINE_SCENARIO
+
+    keys = suite.keys()
+    record = suite.get(HEADLINE_SCENARIO) if HEADLINE_SCENARIO in keys else suite.scenarios[0]
+    return record.key, design_model(make_config(record.scenario))
+
+
+def write_margins(path: Path, policies, where) -> None:
+    """``margins.csv``: every policy's stability margins at dS = -dS_max, 0, +dS_max
+    (:mod:`benchmarks.margins`). A policy that cannot be linearized gets a row saying why: the
+    run's results stand without it."""
+    import pandas as pd
+
+    from benchmarks.margins import margin_rows
+
+    scenario, design = where
+    rows = []
+    for name in policies:
+        try:
+            policy = make_policy(name, design)
+            rows += [dict(r, scenario=scenario) for r in margin_rows(name, policy, design)]
+        except Exception as err:  # noqa: BLE001 - one policy's failure must not hide the others
+            print(f"margins of {name}: not computed ({type(err).__name__}: {err})", file=sys.stderr)
+            error = f"{type(err).__name__}: {err}"
+            rows.append({"policy": name, "scenario": scenario, "error": error})
+    atomic_write(path, pd.DataFrame(rows).to_csv(index=False).encode())
 
 
 def print_headline(out: Path, summary, paired) -> None:
@@ -298,6 +337,29 @@ def cmd_cost(args) -> int:
     return 0
 
 
+def cmd_screenshot(args) -> int:
+    from benchmarks.screenshot import screenshot
+
+    png = screenshot(args.page, args.png, args.width, args.height, args.browser)
+    print(f"wrote {png}", file=sys.stderr)
+    return 0
+
+
+def cmd_leaderboard(args) -> int:
+    from benchmarks import leaderboard
+
+    board = Path(args.board)
+    if args.action == "add":
+        if not args.folder:
+            raise ValueError("leaderboard add needs the results folder to add")
+        scenarios = _list(args.scenarios) or leaderboard.SCENARIOS
+        n = leaderboard.add(Path(args.folder), board, args.allow_dirty, scenarios)
+        print(f"added {n} rows of {args.folder} to {board}", file=sys.stderr)
+    else:
+        print(leaderboard.standings(board))
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hfv-bench", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -348,6 +410,23 @@ def parser() -> argparse.ArgumentParser:
     rep.add_argument("folder", nargs="?", help="results folder (default results/quick)")
     rep.add_argument("--out", help="results folder (same as the positional argument)")
     rep.set_defaults(func=cmd_report, argv_list=None)
+    shot = sub.add_parser("screenshot", help="render a report.html to a PNG in headless Chromium")
+    shot.add_argument("page", help="the HTML page (e.g. results/quick/report.html)")
+    shot.add_argument("png", help="the PNG to write")
+    shot.add_argument("--width", type=int, default=1280, help="window width, px (default 1280)")
+    shot.add_argument("--height", type=int, default=1800, help="window height, px (default 1800)")
+    shot.add_argument("--browser", help="Chromium or Chrome binary (default: found on PATH)")
+    shot.set_defaults(func=cmd_screenshot)
+    board = sub.add_parser("leaderboard", help="add a run's rows to results/leaderboard.csv, or "
+                           "show its standings")  # fmt: skip
+    board.add_argument("action", choices=["add", "show"])
+    board.add_argument("folder", nargs="?", help="results folder of hfv-bench run (for add)")
+    board.add_argument("--board", default="results/leaderboard.csv",
+                       help="the leaderboard file (default results/leaderboard.csv)")  # fmt: skip
+    board.add_argument("--allow-dirty", action="store_true",
+                       help="add results of uncommitted code, marked -dirty")  # fmt: skip
+    board.add_argument("--scenarios", help="scenarios to add (default pitch-hybrid,heldout)")
+    board.set_defaults(func=cmd_leaderboard)
     return p
 
 

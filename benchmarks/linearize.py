@@ -18,9 +18,10 @@ previous deflection: memory the loop keeps for a memoryless policy too. The poli
 is whatever ``predict`` returns as ``state`` (None, an array, or a tuple of arrays such as a
 recurrent policy's hidden and cell states); its batch axis is found by calling ``predict`` on two
 and on three observations. The operating point of that state is its fixed point at trim: the
-state after at most ``SETTLE_STEPS`` calls (fewer once it stops changing) from a fresh start (``episode_start`` true) on the trim
-observation, the previous deflection fed back; how far from a fixed point it still is, and the
-deflection the policy commands at trim, are returned with the model.
+state after at most ``SETTLE_STEPS`` calls (fewer once it stops changing) from a fresh start
+(``episode_start`` true) on the trim observation, the previous deflection fed back; how far
+from a fixed point it still is, and the deflection the policy commands at trim, are returned
+with the model.
 
 Steps: ``OBS_STEP`` (observation units: deg, deg/s, 1) and ``STATE_STEP`` relative to the
 state's size, central differences, all perturbations in one batched ``predict`` call. Learned
@@ -95,8 +96,8 @@ def linearize(policy, design: DesignModel, dS: float = 0.0) -> LinearController:
         r = 2 * (N_OBS + j)
         S[r, j] += s_h[j]
         S[r + 1, j] -= s_h[j]
-    action, new = policy.predict(O, state=_unflatten(S, state, axes),
-                                 episode_start=np.zeros(n, dtype=bool), deterministic=True)  # fmt: skip
+    start = np.zeros(n, dtype=bool)
+    action, new = policy.predict(O, state=_unflatten(S, state, axes), episode_start=start)
     u = np.asarray(action, dtype=float).reshape(n) * limit
     s_next = _flatten(new, axes, n) if ns else np.zeros((n, 0))
     du = (u[0::2] - u[1::2]) / np.r_[np.full(N_OBS, 2 * obs_h), 2 * s_h]

@@ -132,7 +132,9 @@ def margin_rows(name: str, policy, design: DesignModel) -> list[dict]:
     dS_max = design.params.dS_max
     for dS in (-dS_max, 0.0, dS_max):
         m, c = policy_margins(policy, design, dS)
-        rows.append({"policy": name, "dS": dS, **m.__dict__,
-                     "trim_deflection_deg": math.degrees(c.trim_deflection),
-                     "state_residual": c.state_residual, "controller_states": c.F.shape[0]})  # fmt: skip
+        rows.append({
+            "policy": name, "dS": dS, **m.__dict__,
+            "trim_deflection_deg": math.degrees(c.trim_deflection),
+            "state_residual": c.state_residual, "controller_states": c.F.shape[0],
+        })  # fmt: skip
     return rows

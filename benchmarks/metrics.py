@@ -2,8 +2,8 @@
 
 Each episode of a :class:`~benchmarks.rollout.Trajectory` gives ``(channel, metric, value)``
 rows: the tracking metrics of every tracked channel, the control metrics of the elevator, the
-constraint metrics against the scenario's limits and the episode's outcome. The definitions, units and the loss-of-control rule are those of
-:mod:`hfv_gym.metrics`.
+constraint metrics against the scenario's limits and the episode's outcome. The definitions,
+units and the loss-of-control rule are those of :mod:`hfv_gym.metrics`.
 """
 
 from __future__ import annotations
@@ -44,7 +44,8 @@ def episode_metrics(trajectory, i: int) -> list[tuple[str, str, float]]:
         "saturation_time": saturation_time(u, trajectory.elevator_limit, trajectory.dt),
     }
     rate = np.diff(trajectory.elevator[:n, i]) / trajectory.dt  # backward difference per step
-    control["rate_limit_time"] = rate_limit_time(rate, trajectory.elevator_rate_limit, trajectory.dt)
+    limit = trajectory.elevator_rate_limit
+    control["rate_limit_time"] = rate_limit_time(rate, limit, trajectory.dt)
     rows += [("elevator", metric, lost_control_cost(v, lost)) for metric, v in control.items()]
     rows.append(("elevator", "peak_deflection", peak_deflection(u)))
     rows.append(("elevator", "peak_rate", peak(rate)))

@@ -3,7 +3,9 @@
 A results folder (``hfv-bench run --out DIR``) holds ``metrics.parquet`` / ``metrics.csv`` (tidy:
 scenario, policy, seed, channel, metric, value), ``traces.npz`` (the first seed's time series of
 the traced scenarios), ``metadata.json`` (provenance and the suite's layout) and the per-unit
-store. :func:`render` writes ``summary.csv``, ``paired.csv``, ``report.md`` and ``figures/*.png``.
+store, and ``margins.csv`` (:mod:`benchmarks.margins`). :func:`render` writes ``summary.csv``,
+``paired.csv``, ``report.md``, ``report.html`` (the same, one self-contained page) and
+``figures/*.png``.
 """
 
 from __future__ import annotations
@@ -330,6 +332,9 @@ def key_metrics_table(summary: pd.DataFrame, scenario: str) -> str:
         ("elevator", "control_effort"),
         ("elevator", "control_tv"),
         ("elevator", "saturation_time"),
+        ("constraint", "alpha_excess_time"),
+        ("constraint", "q_excess_time"),
+        ("constraint", "peak_load_factor"),
         ("episode", "loss_of_control"),
     ]
     header = ["policy"] + [f"{c} {m}" for c, m in columns]
@@ -385,6 +390,95 @@ def paired_markdown(paired: pd.DataFrame, scenario: str = HEADLINE_SCENARIO) -> 
     return "\n".join(lines)
 
 
+#: The constraint table's columns: (channel, metric, header, factor from SI to the header's unit).
+CONSTRAINT_COLUMNS = (
+    ("constraint", "alpha_excess_time", "time beyond alpha limit (s)", 1.0),
+    ("constraint", "q_excess_time", "time beyond q limit (s)", 1.0),
+    ("constraint", "peak_q", "peak abs q (deg/s)", 1.0 / DEG),
+    ("constraint", "peak_load_factor", "peak load factor (g)", 1.0),
+    ("elevator", "saturation_time", "time at position limit (s)", 1.0),
+    ("elevator", "rate_limit_time", "time at rate limit (s)", 1.0),
+    ("elevator", "peak_rate", "peak elevator rate (deg/s)", 1.0 / DEG),
+)
+
+
+def constraint_table(summary: pd.DataFrame, scenario: str = HEADLINE_SCENARIO) -> str:
+    """Median [95 % CI] of the constraint metrics per policy on ``scenario``, Markdown."""
+    header = ["policy"] + [c[2] for c in CONSTRAINT_COLUMNS]
+    lines = [_row(header), "|---" * len(header) + "|"]
+    for policy in policy_order(summary, scenario):
+        cells, present = [policy], False
+        for channel, metric, _, factor in CONSTRAINT_COLUMNS:
+            x = _cell(summary, scenario, policy, channel, metric)
+            if x is None:
+                cells.append("")
+                continue
+            present = True
+            if math.isnan(x["median"]):  # no rate limit to be at
+                cells.append("n/a")
+                continue
+            cells.append(f"{fmt(x['median'] * factor)} [{fmt(x['median_lo'] * factor, 2)}, "
+                         f"{fmt(x['median_hi'] * factor, 2)}]")  # fmt: skip
+        if present:
+            lines.append(_row(cells))
+    return "\n".join(lines)
+
+
+def constraint_note(meta: dict, scenario: str = HEADLINE_SCENARIO) -> str:
+    limits = meta.get("scenarios", {}).get(scenario, {}).get("constraints")
+    if not limits:
+        return "The scenario's limits are those of `hfv_gym.constraints.Constraints`."
+    return (
+        f"Limits named by `{scenario}`: |alpha| <= {limits['alpha_deg']:g} deg, |q| <= "
+        f"{limits['q_deg_s']:g} deg/s (deviations from trim; `hfv_gym/constraints.py` says why). "
+        "Time at an actuator limit: within 0.1 % of it; n/a for the rate limit when the actuator "
+        "has none. Definitions: `hfv_gym/metrics.py`."
+    )
+
+
+def load_margins(folder: Path) -> pd.DataFrame | None:
+    path = Path(folder) / "margins.csv"
+    return pd.read_csv(path) if path.exists() else None
+
+
+def margins_table(margins: pd.DataFrame | None, order: list[str]) -> str:
+    """The stability margins per policy and dS, Markdown (``margins.csv``)."""
+    if margins is None or margins.empty:
+        return "(no margins.csv in this folder: `hfv-bench run` computes it)"
+    header = ["policy", "dS (m^2)", "GM (dB)", "lower GM (dB)", "PM (deg)", "w_c (rad/s)",
+              "delay margin (ms)", "(samples)", "closed loop", "states"]  # fmt: skip
+    lines = [_row(header), "|---" * len(header) + "|"]
+    policies = [p for p in order if p in set(margins.policy)]
+    policies += [p for p in dict.fromkeys(margins.policy) if p not in policies]
+    for policy in policies:
+        for _, r in margins[margins.policy == policy].iterrows():
+            if "error" in r and isinstance(r["error"], str):
+                lines.append(_row([policy, "", f"not computed: {r['error']}"] + [""] * 7))
+                continue
+            rho = r["spectral_radius"]
+            stable = "stable" if bool(r["stable"]) else f"not stable (rho = {rho:.4f})"
+            lines.append(_row([
+                policy, f"{r['dS']:+.2f}", fmt(r["gain_margin_db"]),
+                fmt(r["lower_gain_margin_db"]), fmt(r["phase_margin_deg"]), fmt(r["crossover"]),
+                fmt(r["delay_margin"] * 1e3), fmt(r["delay_margin_samples"]), stable,
+                str(int(r["controller_states"])),
+            ]))  # fmt: skip
+    return "\n".join(lines)
+
+
+MARGINS_NOTE = """\
+Loop broken at the elevator (the actuator's input), on the nominal design model at trim, discrete
+at dt (`benchmarks/margins.py`): the zero-order-hold plant, the memory the observation keeps
+(previous state for the rate estimates, previous deflection), and the policy linearized by finite
+differences of its own `predict` (`benchmarks/linearize.py`; the same for classical and learned
+policies, checked against LQR's closed form; a policy's state, recurrent or not, at its fixed
+point at trim). The plant is open-loop unstable, so a loop has a lower gain margin (the gain
+reduction that destabilises it) besides the upper one. Delay margin: PM / w_c, in ms and in
+samples of dt. `states`: the controller's own states. A closed loop that is not asymptotically
+stable (the paper's NDI: theta is never fed back, an eigenvalue at z = 1) has margins that mean
+little."""
+
+
 # -- the report ------------------------------------------------------------------------------
 
 WHY_TABLE4_DIFFERS = """\
@@ -432,9 +526,13 @@ def render(
     paired.to_csv(folder / "paired.csv", index=False)
     traces = load_traces(folder / "traces.npz")
     made = figures.make_all(folder / "figures", df, traces, meta)
-    text = report_markdown(df, summary, paired, meta, made)
+    text = report_markdown(df, summary, paired, meta, made, load_margins(folder))
     (folder / "report.md").write_text(text)
-    log(f"wrote {folder / 'report.md'} and {len(made)} figures in {folder / 'figures'}")
+    from benchmarks.html_report import write_html
+
+    write_html(folder / "report.html", text, folder)
+    log(f"wrote {folder / 'report.md'}, {folder / 'report.html'} and {len(made)} figures in "
+        f"{folder / 'figures'}")  # fmt: skip
     return summary, paired
 
 
@@ -483,8 +581,10 @@ def training_seed_section(df: pd.DataFrame) -> list[str]:
     ]
 
 
-def report_markdown(df, summary, paired, meta, figures_made: dict[str, str]) -> str:
+def report_markdown(df, summary, paired, meta, figures_made: dict[str, str], margins=None) -> str:
     scenarios = list(dict.fromkeys(df["scenario"]))
+    # a scenario file's run has no pitch-hybrid: its own scenario heads the tables then
+    head = HEADLINE_SCENARIO if HEADLINE_SCENARIO in scenarios else scenarios[0]
     parts = [
         "# hfv-gym benchmark report",
         "",
@@ -503,6 +603,18 @@ def report_markdown(df, summary, paired, meta, figures_made: dict[str, str]) -> 
         scenario_lines(summary),
         "",
         alias_note(meta),
+        "",
+        f"## Constraints ({head})",
+        "",
+        "Median [95 % CI] over seeds. " + constraint_note(meta, head),
+        "",
+        constraint_table(summary, head),
+        "",
+        "## Stability margins",
+        "",
+        MARGINS_NOTE,
+        "",
+        margins_table(margins, policy_order(summary)),
         "",
         f"## Paired differences against `{REFERENCE_POLICY}` on {HEADLINE_SCENARIO}",
         "",

@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hfv_gym.core import make_config, validate_draws
 from hfv_gym.constraints import Constraints
+from hfv_gym.core import make_config, validate_draws
 from hfv_gym.scenarios import SCENARIOS, RandomCommands, Range, Scenario
 
 #: The key naming a built-in scenario to start from.
