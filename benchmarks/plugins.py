@@ -92,8 +92,7 @@ def load_factory(plugin: Plugin):
     except Exception as err:  # noqa: BLE001 - any import failure is the plugin's
         hint = " (is its folder on PYTHONPATH?)" if isinstance(err, ModuleNotFoundError) else ""
         raise ValueError(
-            f"{plugin.describe()}: cannot import {module_name!r}{hint}: "
-            f"{type(err).__name__}: {err}"
+            f"{plugin.describe()}: cannot import {module_name!r}{hint}: {type(err).__name__}: {err}"
         ) from err
     for part in attr.split("."):
         if not hasattr(obj, part):

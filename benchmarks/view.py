@@ -44,8 +44,8 @@ import rerun.blueprint as rrb
 
 from benchmarks.rollout import Trajectory, rollout
 from hfv_gym.core import design_model, make_config
-from hfv_gym.params import PRESETS, VehicleParams
 from hfv_gym.metrics import load_factor
+from hfv_gym.params import PRESETS, VehicleParams
 from hfv_gym.plant import flight_path_angle
 from hfv_gym.scenario_file import load_scenario
 from hfv_gym.scenarios import Scenario, get_scenario
