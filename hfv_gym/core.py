@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hfv_gym.actuator import MAX_SENSOR_DELAY, Actuator, get_actuator, validate_delay
+from hfv_gym.checks import positive_number, real_number
 from hfv_gym.integration import exosystem_state, zoh_transition
 from hfv_gym.observation import Measurement, decode
 from hfv_gym.params import PRESETS, VehicleParams
@@ -20,13 +22,13 @@ DEG = math.pi / 180.0
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """Everything that fixes an environment apart from the random draws (SI units)."""
+    """Everything that fixes an environment apart from the random draws (SI units). The elevator
+    servo and the nominal sensor delay are the scenario's (:attr:`Scenario.actuator`, after the
+    environment's overrides)."""
 
     scenario: Scenario
     params: VehicleParams
     dt: float = 0.01  # control step, s
-    elevator_limit: float = 10.0 * DEG  # position limit, rad
-    elevator_rate_limit: float | None = None  # rate limit, rad/s; None: no rate limit
     alpha_limit: float = 30.0 * DEG  # loss of control beyond |alpha| > alpha_limit, rad
     theta_limit: float = 30.0 * DEG  # loss of control beyond |theta| > theta_limit, rad
     morph_rate: float = 1000.0  # steepness of the tanh of eq 80, 1/s
@@ -39,10 +41,8 @@ class EnvConfig:
                 f"params must be a hfv_gym.VehicleParams (see hfv_gym.make_params), "
                 f"got {type(self.params).__name__}: {self.params!r}"
             )
-        for name in ("dt", "elevator_limit", "alpha_limit", "theta_limit", "morph_rate"):
+        for name in ("dt", "alpha_limit", "theta_limit", "morph_rate"):
             positive_number(name, getattr(self, name))
-        if self.elevator_rate_limit is not None:
-            positive_number("elevator_rate_limit", self.elevator_rate_limit)
         if self.steps_per_episode < 1:
             raise ValueError(
                 f"the scenario's duration {self.scenario.duration} s is shorter than dt = {self.dt}"
@@ -59,6 +59,21 @@ class EnvConfig:
     def steps_per_episode(self) -> int:
         return int(round(self.scenario.duration / self.dt))
 
+    @property
+    def actuator(self) -> Actuator:
+        """The nominal elevator servo (each episode's may be drawn around it)."""
+        return get_actuator(self.scenario.actuator)
+
+    @property
+    def elevator_limit(self) -> float:
+        """Position limit, rad."""
+        return self.actuator.position_limit
+
+    @property
+    def elevator_rate_limit(self) -> float | None:
+        """Nominal rate limit, rad/s; None: none."""
+        return self.actuator.rate_limit
+
 
 def make_config(
     scenario: str | Scenario = "paper-hybrid",
@@ -66,8 +81,10 @@ def make_config(
     dt: float = 0.01,
     preset: str | None = None,
     params: VehicleParams | None = None,
-    elevator_limit_deg: float = 10.0,
+    actuator: str | Actuator | None = None,
+    elevator_limit_deg: float | None = None,
     elevator_rate_limit_deg: float | None = None,
+    sensor_delay_steps: int | None = None,
     sensor_noise: float | None = None,
     alpha_limit_deg: float = 30.0,
     theta_limit_deg: float = 30.0,
@@ -78,6 +95,12 @@ def make_config(
     ``params`` (a :class:`VehicleParams`) is the vehicle of both the plant and the design model:
     the scenario's inertia draw (eq 81) is around ``params.Iy0`` and its morph amplitude a
     fraction of ``params.dS_max``.
+
+    The overrides replace what the scenario draws by one fixed value, as ``sensor_noise`` does:
+    ``actuator`` (a name in ``hfv_gym.ACTUATORS`` or an :class:`Actuator`) is every episode's
+    servo (the scenario's frequency and rate ranges no longer apply); ``elevator_limit_deg`` and
+    ``elevator_rate_limit_deg`` replace the servo's position and rate limits;
+    ``sensor_delay_steps`` is every episode's measurement delay.
     """
     scenario = get_scenario(scenario)
     if sensor_noise is not None:
@@ -85,6 +108,10 @@ def make_config(
         if not sensor_noise >= 0:
             raise ValueError(f"sensor_noise must be finite and >= 0, got {sensor_noise!r}")
         scenario = dataclasses.replace(scenario, sensor_noise=Range.fixed(sensor_noise))
+    scenario = _with_servo(scenario, actuator, elevator_limit_deg, elevator_rate_limit_deg)
+    if sensor_delay_steps is not None:
+        delay = validate_delay("sensor_delay_steps", sensor_delay_steps)
+        scenario = dataclasses.replace(scenario, sensor_delay_steps=delay, sensor_delay_range=None)
     if params is None:
         name = scenario.preset if preset is None else preset
         if not isinstance(name, str) or name not in PRESETS:
@@ -92,40 +119,34 @@ def make_config(
         params = PRESETS[name]
     elif preset is not None:
         raise ValueError("pass either preset or params, not both")
-    rate = None
-    if elevator_rate_limit_deg is not None:
-        rate = positive_number("elevator_rate_limit_deg", elevator_rate_limit_deg) * DEG
     return EnvConfig(
         scenario=scenario,
         params=params,
         dt=positive_number("dt", dt),
-        elevator_limit=positive_number("elevator_limit_deg", elevator_limit_deg) * DEG,
-        elevator_rate_limit=rate,
         alpha_limit=positive_number("alpha_limit_deg", alpha_limit_deg) * DEG,
         theta_limit=positive_number("theta_limit_deg", theta_limit_deg) * DEG,
         morph_rate=positive_number("morph_rate", morph_rate),
     )
 
 
-def real_number(name: str, value) -> float:
-    """``value`` as a finite float (Python or numpy reals; not bool or str); ValueError naming
-    ``name`` and the value otherwise."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(
-        value, (int, float, np.integer, np.floating)
-    ):
-        raise ValueError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
-
-
-def positive_number(name: str, value) -> float:
-    """:func:`real_number` that must be > 0."""
-    value = real_number(name, value)
-    if not value > 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return value
+def _with_servo(scenario: Scenario, actuator, limit_deg, rate_deg) -> Scenario:
+    """``scenario`` with the environment's servo overrides applied (see :func:`make_config`)."""
+    if actuator is None and limit_deg is None and rate_deg is None:
+        return scenario
+    servo = get_actuator(scenario.actuator if actuator is None else actuator)
+    changes: dict = {}
+    if limit_deg is not None:
+        servo = dataclasses.replace(
+            servo, position_limit_deg=positive_number("elevator_limit_deg", limit_deg)
+        )
+    if rate_deg is not None:
+        servo = dataclasses.replace(
+            servo, rate_limit_deg=positive_number("elevator_rate_limit_deg", rate_deg)
+        )
+        changes["actuator_rate_limit_deg"] = None
+    if actuator is not None:
+        changes.update(actuator_frequency=None, actuator_rate_limit_deg=None)
+    return dataclasses.replace(scenario, actuator=servo, **changes)
 
 
 #: Seeds are integers in [0, SEED_LIMIT): the streams' keys are int64 (hfv_gym.streams).
@@ -151,17 +172,41 @@ class DesignModel:
 
     The nominal model has the nominal inertia ``Iy0`` and no modelling error (``d_mu* = 0``); the
     actual inertia, ``d_mu*`` and the disturbance of each episode stay inside the environment.
+    It holds the nominal servo and measurement delay (the episode's may be drawn around them).
     """
 
     params: VehicleParams  # nominal vehicle parameters
     dt: float  # control step, s
-    elevator_limit: float  # rad
-    elevator_rate_limit: float | None  # rad/s
+    actuator: Actuator  # the nominal elevator servo
+    sensor_delay_steps: int  # the nominal measurement delay, steps
     tracked: tuple[bool, bool, bool]  # channels the task tracks
+
+    @property
+    def elevator_limit(self) -> float:
+        """Position limit, rad."""
+        return self.actuator.position_limit
+
+    @property
+    def elevator_rate_limit(self) -> float | None:
+        """rad/s, or None."""
+        return self.actuator.rate_limit
 
     def linear_model(self, dS: float | np.ndarray = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Nominal ``(A + A_VS, B + B_VS)`` at area change ``dS`` (eqs 24, 26)."""
         return linear_model(self.params, dS, None, 0.0)
+
+    def actuated_model(self, dS: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """The nominal plant with the unsaturated servo: state ``[alpha, q, theta, delta,
+        delta_dot]``, input the commanded deflection ``delta_c`` (rad)."""
+        A, B = self.linear_model(dS)
+        Aa, Ba = self.actuator.linear_model()
+        F = np.zeros((5, 5))
+        F[:3, :3] = A
+        F[:3, 3] = B[:, 0]
+        F[3:, 3:] = Aa
+        G = np.zeros((5, 1))
+        G[3:] = Ba
+        return F, G
 
     def decode(self, obs: np.ndarray) -> Measurement:
         """Observation -> SI units (see :mod:`hfv_gym.observation`)."""
@@ -176,10 +221,27 @@ def design_model(config: EnvConfig) -> DesignModel:
     return DesignModel(
         params=config.params,
         dt=config.dt,
-        elevator_limit=config.elevator_limit,
-        elevator_rate_limit=config.elevator_rate_limit,
+        actuator=config.actuator,
+        sensor_delay_steps=config.scenario.sensor_delay_steps,
         tracked=config.scenario.tracked,
     )
+
+
+def with_nominal_servo(config: EnvConfig, draws: DrawBatch) -> DrawBatch:
+    """``draws`` with each actuator field left unset (NaN, from ``EpisodeDraw`` fields left
+    ``None``) set to the environment's nominal servo and delay."""
+    servo = config.actuator
+    nominal = {
+        "actuator_frequency": math.inf if servo.ideal else servo.natural_frequency,
+        "actuator_rate_limit": math.inf if servo.rate_limit is None else servo.rate_limit,
+        "sensor_delay": float(config.scenario.sensor_delay_steps),
+    }
+    changes = {}
+    for name, value in nominal.items():
+        column = getattr(draws, name)
+        if np.isnan(column).any():
+            changes[name] = np.where(np.isnan(column), value, column)
+    return dataclasses.replace(draws, **changes) if changes else draws
 
 
 def validate_draws(config: EnvConfig, draws: DrawBatch) -> None:
@@ -188,7 +250,8 @@ def validate_draws(config: EnvConfig, draws: DrawBatch) -> None:
     (eq 15), ``|dS| <= dS_max`` (eq 17), noise >= 0, command times increasing."""
     for field in dataclasses.fields(DrawBatch):
         values = np.asarray(getattr(draws, field.name), dtype=float)
-        allowed_inf = field.name in ("morph_time", "command_times")
+        allowed_inf = field.name in ("morph_time", "command_times", "actuator_frequency",
+                                     "actuator_rate_limit")
         bad = np.isnan(values) if allowed_inf else ~np.isfinite(values)
         if allowed_inf:
             bad |= values == -np.inf
@@ -197,6 +260,22 @@ def validate_draws(config: EnvConfig, draws: DrawBatch) -> None:
             raise ValueError(
                 f"draw {where[0]}: {field.name} must be finite, got {values[tuple(where)]!r}"
             )
+    servo = config.actuator
+    if servo.ideal and np.isfinite(draws.actuator_frequency).any():
+        where = np.flatnonzero(np.isfinite(draws.actuator_frequency))[0]
+        raise ValueError(f"draw {where}: actuator_frequency must be inf (the environment's "
+                         f"elevator is ideal), got {draws.actuator_frequency[where]!r}")  # fmt: skip
+    rate = math.inf if servo.rate_limit is None else servo.rate_limit
+    if servo.ideal and (draws.actuator_rate_limit != rate).any():
+        where = np.flatnonzero(draws.actuator_rate_limit != rate)[0]
+        raise ValueError(f"draw {where}: actuator_rate_limit must be the ideal elevator's own, "
+                         f"{rate!r} rad/s, got {draws.actuator_rate_limit[where]!r}")  # fmt: skip
+    longest = config.scenario.max_delay
+    if (draws.sensor_delay > longest).any():
+        where = np.flatnonzero(draws.sensor_delay > longest)[0]
+        raise ValueError(f"draw {where}: sensor_delay must be <= {longest}, the environment's "
+                         f"longest (set sensor_delay_steps to allow more), got "
+                         f"{draws.sensor_delay[where]!r}")  # fmt: skip
     with np.errstate(invalid="ignore"):  # inf - inf between padded command slots
         increasing = np.diff(draws.command_times, axis=1, prepend=-np.inf) > 0
     checks = (
@@ -209,6 +288,14 @@ def validate_draws(config: EnvConfig, draws: DrawBatch) -> None:
         ("sensor_noise", draws.sensor_noise, draws.sensor_noise >= 0, "must be >= 0"),
         ("command_times", draws.command_times,
          increasing | np.isinf(draws.command_times), "must be increasing"),
+        ("actuator_frequency", draws.actuator_frequency,
+         draws.actuator_frequency > 0 if servo.ideal else np.isfinite(draws.actuator_frequency)
+         & (draws.actuator_frequency > 0), "must be a finite frequency > 0 in rad/s"),
+        ("actuator_rate_limit", draws.actuator_rate_limit, draws.actuator_rate_limit > 0,
+         "must be > 0 (inf: none)"),
+        ("sensor_delay", draws.sensor_delay, (draws.sensor_delay >= 0)
+         & (draws.sensor_delay <= MAX_SENSOR_DELAY) & (draws.sensor_delay % 1 == 0),
+         f"must be a whole number of steps in [0, {MAX_SENSOR_DELAY}]"),
     )  # fmt: skip
     for name, values, ok, rule in checks:
         ok = np.asarray(ok)

@@ -1,4 +1,4 @@
-"""The single Gymnasium environment ``hfv_gym/HFV-v0``."""
+"""The single Gymnasium environment ``hfv_gym/HFV-v1`` (and ``HFV-v0``, its earlier observation)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from hfv_gym.actuator import Actuator
 from hfv_gym.core import DesignModel, EnvConfig, validate_seed
 from hfv_gym.scenarios import EpisodeDraw, Scenario
 from hfv_gym.vector_env import INFO_ROWS, HFVVectorEnv
@@ -32,15 +33,20 @@ class HFVEnv(gym.Env):
     ## Action Space
 
     ``Box(-1, 1, (1,), float32)``: the elevator command as a fraction of the position limit
-    ``elevator_limit_deg`` (default 10 deg). With ``elevator_rate_limit_deg`` set, the deflection
-    moves at most that rate times ``dt`` per step. The deflection is held over the step.
+    (10 deg for every named actuator). ``actuator`` (a name in ``hfv_gym.ACTUATORS`` or a
+    :class:`hfv_gym.Actuator`) is the elevator: ``"ideal"``, the paper's, takes the clipped
+    command at once and holds it over the step (with ``elevator_rate_limit_deg``, moving at most
+    that rate times ``dt`` per step); a servo (``"fast"``, ``"realistic"``) is a second-order
+    system with rate and position limits whose deflection and rate are plant states
+    (:mod:`hfv_gym.actuator`). The scenario names its actuator; the argument replaces it.
 
     ## Observation Space
 
-    ``Box(-1e4, 1e4, (17,), float32)``; the table is in :mod:`hfv_gym.observation`: measured
-    state (deg, deg/s), references, tracking errors, backward-difference rates, ``dS / dS_max``,
-    the previous deflection and the tracked-channel mask. Measurements carry Gaussian noise of the
-    scenario's ``sensor_noise`` standard deviation (SI units).
+    ``Box(-1e4, 1e4, (18,), float32)`` (v1); the table is in :mod:`hfv_gym.observation`:
+    measured state (deg, deg/s), references, tracking errors, backward-difference rates,
+    ``dS / dS_max``, the previous command, the tracked-channel mask and the measured deflection.
+    Measurements are ``sensor_delay_steps`` steps old (the scenario's, or the argument) and carry
+    Gaussian noise of the scenario's ``sensor_noise`` standard deviation (SI units).
 
     ## Rewards
 
@@ -69,22 +75,27 @@ class HFVEnv(gym.Env):
     ## Information
 
     ``info`` carries the hidden truth for logging and evaluation only, never seen by a policy:
-    ``t`` (s), ``state`` (true x), ``elevator`` (rad), ``dS`` (m^2), ``disturbance`` (d(t)),
+    ``t`` (s), ``state`` (true x), ``elevator`` (the actual deflection, rad),
+    ``elevator_command`` (rad), ``elevator_rate`` (rad/s), ``dS`` (m^2), ``disturbance`` (d(t)),
     ``reference``, ``inertia`` (kg m^2), ``d_mu`` (rad): the fields of
     :data:`hfv_gym.layouts.INFO`.
 
     ## Arguments
 
-    ``gymnasium.make("hfv_gym/HFV-v0", scenario="paper-hybrid", dt=0.01, preset=None,
-    params=None, elevator_limit_deg=10.0, elevator_rate_limit_deg=None, sensor_noise=None,
-    alpha_limit_deg=30.0, theta_limit_deg=30.0, morph_rate=1000.0)``. ``scenario`` is a name from
+    ``gymnasium.make("hfv_gym/HFV-v1", scenario="paper-hybrid", dt=0.01, preset=None,
+    params=None, actuator=None, elevator_limit_deg=None, elevator_rate_limit_deg=None,
+    sensor_delay_steps=None, sensor_noise=None, alpha_limit_deg=30.0, theta_limit_deg=30.0,
+    morph_rate=1000.0)``; ``None``: the scenario's. ``scenario`` is a name from
     ``hfv_gym.SCENARIOS`` or a :class:`~hfv_gym.scenarios.Scenario`; ``sensor_noise`` overrides
     the scenario's noise level. ``reset(options={"draw": EpisodeDraw(...)})`` forces a draw.
     Classical controllers take :meth:`design_model`, the nominal model without hidden draws.
 
     ## Version History
 
-    * v0: the 17-entry observation of :mod:`hfv_gym.observation`.
+    * v1: the elevator servo and the sensor delay; the observation gains the measured
+      deflection (entry 17). Its first 17 entries are v0's, bit for bit, on v0's tasks.
+    * v0: the 17-entry observation; the ideal, undelayed elevator only (an actuated scenario
+      is refused by name). Agents trained on it run on the tasks of the ideal elevator.
     """
 
     metadata = {"render_modes": [], "render_fps": 100}
@@ -95,21 +106,27 @@ class HFVEnv(gym.Env):
         dt: float = 0.01,
         preset: str | None = None,
         params=None,
-        elevator_limit_deg: float = 10.0,
+        actuator: str | Actuator | None = None,
+        elevator_limit_deg: float | None = None,
         elevator_rate_limit_deg: float | None = None,
+        sensor_delay_steps: int | None = None,
         sensor_noise: float | None = None,
         alpha_limit_deg: float = 30.0,
         theta_limit_deg: float = 30.0,
         morph_rate: float = 1000.0,
+        observation_version: int = 1,
         render_mode: str | None = None,
     ) -> None:
         self._batch = HFVVectorEnv(
-            num_envs=1, scenario=scenario, dt=dt, preset=preset, params=params,
+            num_envs=1, scenario=scenario, dt=dt, preset=preset, params=params, actuator=actuator,
             elevator_limit_deg=elevator_limit_deg, elevator_rate_limit_deg=elevator_rate_limit_deg,
-            sensor_noise=sensor_noise, alpha_limit_deg=alpha_limit_deg,
-            theta_limit_deg=theta_limit_deg, morph_rate=morph_rate, render_mode=render_mode,
-            num_threads=1,
+            sensor_delay_steps=sensor_delay_steps, sensor_noise=sensor_noise,
+            alpha_limit_deg=alpha_limit_deg, theta_limit_deg=theta_limit_deg,
+            morph_rate=morph_rate, observation_version=observation_version,
+            render_mode=render_mode, num_threads=1,
         )  # fmt: skip
+        self.observation_version = self._batch.observation_version
+        self.observation_labels = self._batch.observation_labels
         self.config: EnvConfig = self._batch.config
         self.action_space = self._batch.single_action_space
         self.observation_space = self._batch.single_observation_space

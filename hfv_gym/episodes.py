@@ -7,18 +7,33 @@ column, whatever the number of fields; the compiled step (:mod:`hfv_gym.step`) r
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from hfv_gym.core import EnvConfig, episode_map, initial_plant_states
-from hfv_gym.integration import MORPH_SETTLED
-from hfv_gym.layouts import EPISODE, EPISODE_HOT
+from hfv_gym.integration import MORPH_SETTLED, servo_maps
+from hfv_gym.layouts import EPISODE, EPISODE_HOT, EPISODE_HOT_SERVO
+from hfv_gym.plant import linear_model
 from hfv_gym.scenarios import DrawBatch
+
+#: Pieces of a step in which the servo changes mode (each in the mode at its start), and of a
+#: piece in which it does: 1 ms and 0.1 ms at the default dt, against the servo's time
+#: constants of 8-50 ms.
+SERVO_SUBSTEPS = 10
+#: The rows that depend on the area change dS: recomputed once the morph has settled.
+MAP_FIELDS = ("phi", "servo_free", "servo_saturated", "phi_sub", "servo_free_sub",
+              "servo_saturated_sub", "phi_fine", "servo_free_fine", "servo_saturated_fine")
+
+
+def hot_rows(config: EnvConfig) -> int:
+    """The record rows every step reads: the servo's and the delay's too where they act."""
+    scenario = config.scenario
+    return EPISODE_HOT_SERVO if scenario.actuated or scenario.max_delay > 0 else EPISODE_HOT
 
 
 class EpisodeTable:
     """The record layout for episodes of ``max_commands`` command slots."""
-
-    HOT = EPISODE_HOT  # rows [0, HOT): what every step reads
 
     def __init__(self, max_commands: int):
         self.M = max_commands
@@ -35,8 +50,12 @@ class EpisodeTable:
         computed on ``threads`` threads. A C-ordered ``(F, n)``: every field one row."""
         n, at = len(draws), EPISODE.at
         E = np.empty((self.n_rows, n))
-        maps = E[EPISODE.slice("phi")].reshape(5, 6, n).transpose(2, 0, 1)  # a view: (n, 5, 6)
-        episode_map(config, draws, 0.0, out=maps, threads=threads)
+        self.write_maps(config, draws, 0.0, E, threads)
+        E[at.delay] = draws.sensor_delay
+        E[at.servo_rate] = draws.actuator_rate_limit
+        E[at.servo_frequency] = draws.actuator_frequency
+        servo = config.actuator
+        E[at.servo_gain] = 0.0 if servo.ideal else draws.actuator_frequency / (2 * servo.damping)
         E[EPISODE.slice("z0")] = initial_plant_states(draws).T
         E[at.morph_start] = draws.morph_time
         E[at.morph_end] = draws.morph_time + MORPH_SETTLED / config.morph_rate
@@ -53,6 +72,33 @@ class EpisodeTable:
         E[self.CMD_V] = draws.command_values.reshape(n, 3 * self.M).T
         return E
 
+    def write_maps(self, config: EnvConfig, draws: DrawBatch, dS, E: np.ndarray,
+                   threads: int = 1) -> None:  # fmt: skip
+        """The rows of :data:`MAP_FIELDS` of columns ``E`` at area change ``dS``: the exact
+        one-step map and, with a servo, the servo's mode maps over a step and a substep."""
+        n = len(draws)
+
+        def rows(field):  # a view of the field's rows, (n, rows)
+            return E[EPISODE.slice(field)].T
+
+        phi = E[EPISODE.slice("phi")].reshape(5, 6, n).transpose(2, 0, 1)  # a view: (n, 5, 6)
+        episode_map(config, draws, dS, out=phi, threads=threads)
+        servo = config.actuator
+        if servo.ideal:
+            for field in MAP_FIELDS[1:]:
+                rows(field)[:] = 0.0
+            return
+        A, B = linear_model(config.params, dS, draws.inertia, draws.d_mu)
+        for suffix, step in (("", config.dt), ("_sub", config.dt / SERVO_SUBSTEPS),
+                             ("_fine", config.dt / SERVO_SUBSTEPS**2)):  # fmt: skip
+            if suffix:
+                plant = E[EPISODE.slice("phi" + suffix)].reshape(5, 6, n).transpose(2, 0, 1)
+                plant[:] = episode_map(dataclasses.replace(config, dt=step), draws, dS,
+                                       threads=threads)  # fmt: skip
+            maps = servo_maps(A, B, draws.actuator_frequency, servo.damping, step)
+            rows("servo_free" + suffix)[:] = maps[:, 0]
+            rows("servo_saturated" + suffix)[:] = maps[:, 1]
+
     def draws(self, E: np.ndarray) -> DrawBatch:
         """The draws behind columns ``E``."""
         n, at = E.shape[1], EPISODE.at
@@ -68,6 +114,9 @@ class EpisodeTable:
             command_values=E[self.CMD_V].T.reshape(n, self.M, 3).copy(),
             sensor_noise=E[EPISODE.slice("noise")].T.copy(),
             x0=E[EPISODE.slice("z0")][:3].T.copy(),
+            actuator_frequency=E[at.servo_frequency].copy(),
+            actuator_rate_limit=E[at.servo_rate].copy(),
+            sensor_delay=E[at.delay].copy(),
         )
 
     def empty(self, n: int) -> np.ndarray:

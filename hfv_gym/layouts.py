@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from collections import namedtuple
 
+from hfv_gym.actuator import MAX_SENSOR_DELAY
+
 
 class Layout:
     """Fields ``(name, width)`` laid out one after another from offset 0.
@@ -61,6 +63,11 @@ STATE = Layout(
         ("x_c", 3),  # current references, rad, rad/s, rad
         ("dS", 1),  # area change at the current time, m^2 (eq 80)
         ("next_cmd", 1),  # time of the next command change, s (inf: none)
+        ("u_cmd", 1),  # the commanded deflection after the position limit, rad
+        ("u_rate", 1),  # the deflection's rate, rad/s (the servo's state; ideal: the last
+        #                 step's change over dt)
+        ("u_plant", 1),  # the deflection a step handed back for the morph holds, rad
+        ("history", 4 * (MAX_SENSOR_DELAY + 1)),  # ring of true [alpha, q, theta, u] per step
     ],
 )
 
@@ -101,6 +108,9 @@ CONFIG = Layout(
         ("w_slew", 1),
         ("inv_limit", 1),  # 1 / limit
         ("rate_scale", 1),  # RAD_TO_DEG / dt: the rate estimates in deg/s
+        ("actuated", 1),  # 1.0: a second-order servo (else the ideal elevator)
+        ("delayed", 1),  # 1.0 if any episode can have a measurement delay
+        ("substeps", 1),  # substeps of a step in which the servo changes mode
     ],
 )
 
@@ -117,6 +127,24 @@ EPISODE = Layout(
         ("inertia", 1),  # kg m^2 (eq 81)
         ("d_mu", 1),  # rad (eq 15)
         ("noise", 3),  # measurement-noise standard deviation per channel, SI
+        # -- the sensors' and the servo's (hot where delayed or actuated) --
+        ("delay", 1),  # measurement delay, steps
+        ("servo_rate", 1),  # rate limit R, rad/s (inf: none)
+        ("servo_gain", 1),  # g = omega_n / (2 zeta): the servo's rate command per rad of error
+        # The servo's two modes over a step (hfv_gym.actuator), each 15 entries: the servo's map
+        # [delta, delta_dot] <- F [delta, delta_dot] + f v (F row-major 2 x 2, then f) and the
+        # plant's rows [alpha, q, theta] += P [delta, delta_dot] + p v (P row-major 3 x 2, then
+        # p), v being delta_c (unsaturated) or +-R (saturated).
+        ("servo_free", 15),
+        ("servo_saturated", 15),
+        # -- cold: read only in a step in which the servo changes mode --
+        ("phi_sub", 30),  # the plant's map over a piece of dt / substeps
+        ("servo_free_sub", 15),
+        ("servo_saturated_sub", 15),
+        ("phi_fine", 30),  # over a finer piece, dt / substeps^2
+        ("servo_free_fine", 15),
+        ("servo_saturated_fine", 15),
+        ("servo_frequency", 1),  # omega_n, rad/s (inf: ideal)
         ("z0", 5),  # initial plant and exosystem state
         ("dS0", 1),  # area change at t = 0, m^2
         ("frequency", 1),  # disturbance frequency, rad/s
@@ -125,7 +153,8 @@ EPISODE = Layout(
         ("morph_time", 1),  # s (inf: no morph)
     ],
 )
-EPISODE_HOT = EPISODE.at.z0  # rows [0, EPISODE_HOT): read every step
+EPISODE_HOT = EPISODE.at.delay  # rows [0, EPISODE_HOT): read every step (ideal, no delay)
+EPISODE_HOT_SERVO = EPISODE.at.phi_sub  # with a servo or a measurement delay
 
 #: The observation every policy sees (:mod:`hfv_gym.observation` documents each entry).
 OBSERVATION = Layout(
@@ -150,9 +179,12 @@ OBSERVATION = Layout(
             "tracked_alpha",
             "tracked_q",
             "tracked_theta",
+            "elevator",
         )  # fmt: skip
     ],
 )
+#: HFV-v0's observation: the entries before ``elevator`` (the deflection sensor came with v1).
+OBSERVATION_V0_SIZE = OBSERVATION.at.elevator
 
 #: The hidden truth of a step, for logging and evaluation (``info``), one float64 row each.
 INFO = Layout(
@@ -160,7 +192,9 @@ INFO = Layout(
     [
         ("t", 1),  # s
         ("state", 3),  # true [alpha, q, theta]
-        ("elevator", 1),  # rad
+        ("elevator", 1),  # the actual deflection, rad
+        ("elevator_command", 1),  # the commanded deflection after the position limit, rad
+        ("elevator_rate", 1),  # rad/s (ideal elevator: the last step's change over dt)
         ("dS", 1),  # m^2
         ("disturbance", 3),  # d(t) of eq 82
         ("reference", 3),  # [alpha_c, q_c, theta_c]

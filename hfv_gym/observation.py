@@ -20,9 +20,15 @@ idx  name             unit         meaning
 10   q_rate           deg/s^2      ``(q_k - q_{k-1}) / dt``
 11   theta_rate       deg/s        ``(theta_k - theta_{k-1}) / dt``
 12   dS               1            variable-structure area change / dS_max (eq 80, known)
-13   elevator_prev    1            elevator deflection applied over the last step / limit
+13   elevator_prev    1            the last command after the limits / position limit
 14-16 tracked_*       1            1 where the task tracks alpha, q, theta, else 0
+17   elevator         1            measured deflection / position limit (v1; a position
+                                   sensor with the measurements' delay and no noise)
 ==== ================ ============ =====================================================
+
+Entries 0-2 and 17 are ``sensor_delay_steps`` steps old. With the ideal elevator (which
+applies the command at once) entry 17 equals entry 13 where there is no delay. HFV-v0's
+observation is entries 0-16.
 """
 
 from __future__ import annotations
@@ -32,14 +38,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-OBSERVATION_LABELS = (
-    "alpha", "q", "theta",
-    "alpha_c", "q_c", "theta_c",
-    "e_alpha", "e_q", "e_theta",
-    "alpha_rate", "q_rate", "theta_rate",
-    "dS", "elevator_prev",
-    "tracked_alpha", "tracked_q", "tracked_theta",
-)  # fmt: skip
+from hfv_gym.layouts import OBSERVATION, OBSERVATION_V0_SIZE
+
+#: The entries' names, in order (HFV-v1); HFV-v0's are the first ``OBSERVATION_V0_SIZE``.
+OBSERVATION_LABELS = OBSERVATION.names
+OBSERVATION_V0_LABELS = OBSERVATION_LABELS[:OBSERVATION_V0_SIZE]
 N_OBS = len(OBSERVATION_LABELS)
 RAD_TO_DEG = 180.0 / math.pi
 #: Half-width of the observation box: generous bounds, never reached in flight.
@@ -54,18 +57,21 @@ class Measurement(NamedTuple):
     e: np.ndarray  # (..., 3) tracking errors on tracked channels, SI
     x_rate: np.ndarray  # (..., 3) backward-difference rates, rad/s, rad/s^2, rad/s
     dS: np.ndarray  # (...,) area change, m^2
-    elevator_prev: np.ndarray  # (...,) previous elevator deflection, rad
+    elevator_prev: np.ndarray  # (...,) the last command after the limits, rad
     tracked: np.ndarray  # (..., 3) bool
+    elevator: np.ndarray  # (...,) measured deflection, rad (v0: the last command: the ideal
+    #                       elevator, undelayed, applies it)
 
 
 def decode(obs: np.ndarray, dS_max: float, elevator_limit: float) -> Measurement:
-    """Turn observations of shape ``(17,)`` or ``(n, 17)`` into SI units.
+    """Turn observations of shape ``(18,)`` or ``(n, 18)`` (v1; or v0's 17) into SI units.
 
     Raises ``ValueError`` naming the problem for a wrong shape or a non-finite entry.
     """
     obs = np.asarray(obs, dtype=float)
-    if obs.ndim not in (1, 2) or obs.shape[-1] != N_OBS:
-        raise ValueError(f"observation must have shape ({N_OBS},) or (n, {N_OBS}), got {obs.shape}")
+    if obs.ndim not in (1, 2) or obs.shape[-1] not in (N_OBS, OBSERVATION_V0_SIZE):
+        raise ValueError(f"observation must have shape ({N_OBS},) or (n, {N_OBS}) (v0: "
+                         f"{OBSERVATION_V0_SIZE}), got {obs.shape}")  # fmt: skip
     if not np.isfinite(obs).all():
         bad = np.argwhere(~np.isfinite(obs))[0]
         raise ValueError(
@@ -80,4 +86,5 @@ def decode(obs: np.ndarray, dS_max: float, elevator_limit: float) -> Measurement
         dS=obs[..., 12] * dS_max,
         elevator_prev=obs[..., 13] * elevator_limit,
         tracked=obs[..., 14:17] > 0.5,
+        elevator=(obs[..., 17] if obs.shape[-1] == N_OBS else obs[..., 13]) * elevator_limit,
     )

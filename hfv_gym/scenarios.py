@@ -20,11 +20,13 @@ two feasible tasks with the same conditions track theta alone (alpha and q free)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from hfv_gym.actuator import Actuator, get_actuator, validate_delay
 from hfv_gym.params import PRESETS, VehicleParams
 
 DEG = math.pi / 180.0
@@ -79,6 +81,10 @@ class EpisodeDraw:
     command_values: tuple[tuple[float, float, float], ...]  # [alpha_c, q_c, theta_c] rad
     sensor_noise: tuple[float, float, float]  # std of the measurement noise per state, SI units
     x0: tuple[float, float, float]  # initial state, rad, rad/s, rad
+    # The episode's actuator and sensor delay (hfv_gym.actuator); None: the environment's own.
+    actuator_frequency: float | None = None  # servo natural frequency, rad/s (inf: ideal)
+    actuator_rate_limit: float | None = None  # rad/s (inf: none)
+    sensor_delay: int | None = None  # measurement delay, steps
 
 
 @dataclass(frozen=True)
@@ -102,6 +108,14 @@ class Scenario:
     morph_fraction: Range = Range.fixed(1.0)  # signed fraction of dS_max (eq 80: +1)
     sensor_noise: Range = Range.fixed(0.0)  # std, SI units of each state (paper: about 1e-4)
     initial_state_deg: Range = Range.fixed(0.0)  # symmetric spread of alpha0, theta0, deg
+    # The elevator servo and the sensors (hfv_gym.actuator). ``actuator`` and
+    # ``sensor_delay_steps`` are the nominal ones, which the design model holds; the ranges, where
+    # set, draw each episode's servo frequency, rate limit and delay around them.
+    actuator: str | Actuator = "ideal"
+    sensor_delay_steps: int = 0
+    actuator_frequency: Range | None = None  # rad/s
+    actuator_rate_limit_deg: Range | None = None  # deg/s
+    sensor_delay_range: tuple[int, int] | None = None  # inclusive, steps
     extra: dict = field(default_factory=dict, compare=False, hash=False)  # free-form notes
 
     def __post_init__(self) -> None:
@@ -128,6 +142,23 @@ class Scenario:
             raise ValueError(f"duration must be > 0, got {self.duration}")
         if not any(self.tracked):
             raise ValueError("a scenario must track at least one channel")
+        servo = get_actuator(self.actuator)
+        validate_delay("sensor_delay_steps", self.sensor_delay_steps)
+        if servo.ideal and (self.actuator_frequency or self.actuator_rate_limit_deg):
+            raise ValueError(
+                f"scenario {self.name!r}: actuator ranges need a second-order actuator, "
+                f"got actuator {self.actuator!r}"
+            )
+        for label, r in (("actuator_frequency", self.actuator_frequency),
+                         ("actuator_rate_limit_deg", self.actuator_rate_limit_deg)):  # fmt: skip
+            if r is not None and not (r.low > 0 and math.isfinite(r.high)):
+                raise ValueError(f"scenario {self.name!r}: {label} must be > 0 and finite, got {r}")
+        if self.sensor_delay_range is not None:
+            lo, hi = self.sensor_delay_range
+            validate_delay("sensor_delay_range[0]", lo)
+            validate_delay("sensor_delay_range[1]", hi)
+            if lo > hi:
+                raise ValueError(f"sensor_delay_range must be (low, high), got {(lo, hi)}")
 
     @property
     def max_commands(self) -> int:
@@ -139,19 +170,35 @@ class Scenario:
     @property
     def n_uniforms(self) -> int:
         """Uniform variates one episode consumes: always the same, whatever is drawn."""
-        return N_FIXED_UNIFORMS + 2 + 4 * self.max_commands
+        return N_FIXED_UNIFORMS + 2 + 4 * self.max_commands + N_ACTUATOR_UNIFORMS
+
+    @property
+    def actuated(self) -> bool:
+        """True where the elevator is a servo (a second-order actuator)."""
+        return not get_actuator(self.actuator).ideal
+
+    @property
+    def max_delay(self) -> int:
+        """The longest measurement delay an episode can have, steps."""
+        if self.sensor_delay_range is None:
+            return self.sensor_delay_steps
+        return self.sensor_delay_range[1]
 
     def sample(self, rng: np.random.Generator, params: VehicleParams | None = None) -> EpisodeDraw:
         """Draw one episode's conditions from ``rng`` (one call, ``n_uniforms`` variates)."""
         return self.sample_batch(rng.random((1, self.n_uniforms)), params).draw(0)
 
-    def sample_batch(self, U: np.ndarray, params: VehicleParams | None = None) -> DrawBatch:
+    def sample_batch(self, U: np.ndarray, params: VehicleParams | None = None,
+                     actuator: Actuator | None = None, sensor_delay: int | None = None,
+                     ) -> DrawBatch:  # fmt: skip
         """Map uniforms ``U`` of shape ``(n, n_uniforms)`` to ``n`` episode draws, vectorised.
 
         Row ``i`` of ``U`` is the ``i``-th episode's own stream, so a batch of environments and a
         single environment seeded alike draw identical episodes. The inertia is drawn around
         ``params.Iy0`` (eq 81) and the morph amplitude is a fraction of ``params.dS_max``;
-        ``params`` defaults to the scenario's preset.
+        ``params`` defaults to the scenario's preset. The servo's frequency and rate limit are
+        drawn from the scenario's ranges, else they are those of ``actuator`` (default: the
+        scenario's); the delay likewise from ``sensor_delay_range``, else ``sensor_delay``.
         """
         U = np.asarray(U, dtype=float)
         if U.ndim != 2 or U.shape[1] != self.n_uniforms:
@@ -174,13 +221,38 @@ class Scenario:
         x0 = np.zeros((n, 3))
         x0[:, 0] = x0_spread * (2 * U[:, 9] - 1)
         x0[:, 2] = x0_spread * (2 * U[:, 10] - 1)
-        times, values = self._commands(U[:, N_FIXED_UNIFORMS:])
+        times, values = self._commands(U[:, N_FIXED_UNIFORMS:-N_ACTUATOR_UNIFORMS])
+        frequency_a, rate_a, delay = self._servo(U[:, -N_ACTUATOR_UNIFORMS:], actuator, sensor_delay)
         return DrawBatch(
             inertia=inertia, d_mu=d_mu, disturbance_amplitude=amplitude,
             disturbance_frequency=frequency, disturbance_phase=phase, morph_time=morph_time,
             morph_amplitude=morph_amplitude, command_times=times, command_values=values,
-            sensor_noise=noise, x0=x0,
+            sensor_noise=noise, x0=x0, actuator_frequency=frequency_a, actuator_rate_limit=rate_a,
+            sensor_delay=delay,
         )  # fmt: skip
+
+    def _servo(self, U: np.ndarray, actuator: Actuator | None, sensor_delay: int | None):
+        """Each episode's servo frequency (rad/s), rate limit (rad/s) and delay (steps) from
+        its last ``N_ACTUATOR_UNIFORMS`` variates; ``inf`` for an ideal frequency or no limit."""
+        n = U.shape[0]
+        servo = get_actuator(self.actuator if actuator is None else actuator)
+        delay_nominal = self.sensor_delay_steps if sensor_delay is None else sensor_delay
+        if servo.ideal:
+            frequency = np.full(n, math.inf)
+        elif self.actuator_frequency is not None:
+            frequency = self.actuator_frequency.at(U[:, 0])
+        else:
+            frequency = np.full(n, float(servo.natural_frequency))
+        if self.actuator_rate_limit_deg is not None:
+            rate = self.actuator_rate_limit_deg.at(U[:, 1]) * DEG
+        else:
+            rate = np.full(n, math.inf if servo.rate_limit is None else servo.rate_limit)
+        if self.sensor_delay_range is not None:
+            lo, hi = self.sensor_delay_range
+            delay = lo + np.minimum((U[:, 2] * (hi - lo + 1)).astype(int), hi - lo)
+        else:
+            delay = np.full(n, delay_nominal)
+        return frequency, rate, delay.astype(float)
 
     def _commands(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n, M = U.shape[0], self.max_commands
@@ -207,6 +279,9 @@ class Scenario:
 
 
 N_FIXED_UNIFORMS = 11  # inertia, d_mu, 3 disturbance, 2 morph, noise, 3 initial state
+#: Servo frequency, rate limit, delay: drawn last, so the earlier variates of every scenario
+#: are those they were before the actuator existed (the streams are counter-based).
+N_ACTUATOR_UNIFORMS = 3
 
 
 @dataclass(frozen=True)
@@ -224,6 +299,9 @@ class DrawBatch:
     command_values: np.ndarray  # (n, M, 3) rad
     sensor_noise: np.ndarray  # (n, 3)
     x0: np.ndarray  # (n, 3)
+    actuator_frequency: np.ndarray  # (n,) rad/s, inf: ideal
+    actuator_rate_limit: np.ndarray  # (n,) rad/s, inf: none
+    sensor_delay: np.ndarray  # (n,) steps, as floats
 
     def __len__(self) -> int:
         return len(self.inertia)
@@ -243,11 +321,16 @@ class DrawBatch:
             command_values=tuple(tuple(map(float, v)) for v in self.command_values[i][slots]),
             sensor_noise=tuple(map(float, self.sensor_noise[i])),
             x0=tuple(map(float, self.x0[i])),
+            actuator_frequency=float(self.actuator_frequency[i]),
+            actuator_rate_limit=float(self.actuator_rate_limit[i]),
+            sensor_delay=int(self.sensor_delay[i]),
         )
 
     @classmethod
     def from_draws(cls, draws: list[EpisodeDraw], max_commands: int | None = None) -> DrawBatch:
-        """Stack records into a batch (commands padded to ``max_commands`` slots)."""
+        """Stack records into a batch (commands padded to ``max_commands`` slots). An actuator
+        field left ``None`` becomes NaN here, which :func:`hfv_gym.core.with_nominal_servo`
+        replaces by the environment's own."""
         M = max_commands or max(1, max(len(d.command_times) for d in draws))
         times = np.full((len(draws), M), math.inf)
         values = np.zeros((len(draws), M, 3))
@@ -268,7 +351,14 @@ class DrawBatch:
             command_values=values,
             sensor_noise=np.array([d.sensor_noise for d in draws], dtype=float),
             x0=np.array([d.x0 for d in draws], dtype=float),
+            actuator_frequency=_or_nan([d.actuator_frequency for d in draws]),
+            actuator_rate_limit=_or_nan([d.actuator_rate_limit for d in draws]),
+            sensor_delay=_or_nan([d.sensor_delay for d in draws]),
         )
+
+
+def _or_nan(values: list) -> np.ndarray:
+    return np.array([math.nan if v is None else v for v in values], dtype=float)
 
 
 PAPER_REFERENCE = (4.0 * DEG, 0.0, 3.27 * DEG)  # alpha_c, q_c, theta_c of section IV, rad
@@ -345,6 +435,36 @@ SCENARIOS: dict[str, Scenario] = {
         ),
     )
 }
+
+# The actuated tasks: the same flights with the "realistic" servo (hfv_gym.actuator) and one
+# step of measurement delay as the nominal, which the design model holds. The paper's scenarios
+# keep the ideal elevator: they reproduce the paper.
+_ACTUATED = dict(actuator="realistic", sensor_delay_steps=1)
+SCENARIOS.update({
+    s.name: s
+    for s in (
+        dataclasses.replace(
+            SCENARIOS["pitch-hybrid"], name="pitch-actuated",
+            description="pitch-hybrid with the realistic servo (30 rad/s, damping 0.7, "
+            "60 deg/s, +-10 deg) and one step of measurement delay",
+            **_ACTUATED,
+        ),
+        dataclasses.replace(
+            SCENARIOS["train"], name="train-actuated",
+            description="train's randomization plus a servo of 20-60 rad/s and 30-120 deg/s "
+            "and a delay of 0-2 steps, per episode",
+            actuator_frequency=Range(20.0, 60.0), actuator_rate_limit_deg=Range(30.0, 120.0),
+            sensor_delay_range=(0, 2), **_ACTUATED,
+        ),
+        dataclasses.replace(
+            SCENARIOS["heldout"], name="heldout-actuated",
+            description="heldout with a slower servo than training saw (15-25 rad/s, "
+            "25-40 deg/s) and two steps of delay",
+            actuator_frequency=Range(15.0, 25.0), actuator_rate_limit_deg=Range(25.0, 40.0),
+            sensor_delay_range=(2, 2), **_ACTUATED,
+        ),
+    )
+})  # fmt: skip
 
 
 def get_scenario(scenario: str | Scenario) -> Scenario:

@@ -39,6 +39,7 @@ import numba as nb
 import numpy as np
 
 from hfv_gym import layouts
+from hfv_gym.actuator import MAX_SENSOR_DELAY
 from hfv_gym.layouts import CONFIG, COUNTERS, EPISODE, FLAGS, INFO, OBSERVATION, STATE
 from hfv_gym.numba_tools import Batched, compiled
 
@@ -47,6 +48,7 @@ _S, _K, _F, _C, _E, _O, _I = (
     STATE.at, COUNTERS.at, FLAGS.at, CONFIG.at, EPISODE.at, OBSERVATION.at, INFO.at
 )  # fmt: skip
 _CMD_TIMES = EPISODE.size  # the command times follow the declared fields, then the values
+_HISTORY = MAX_SENSOR_DELAY + 1  # slots of the measurement ring
 
 # SplitMix64 constants of hfv_gym.streams, as uint64 so numba keeps unsigned arithmetic.
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -151,6 +153,8 @@ def initial(i, record, pool, S, K, nkey, noisy):
         S[_S.z + r, i] = pool[record, _E.z0 + r, i]
     S[_S.dS, i] = pool[record, _E.dS0, i]
     S[_S.u, i] = 0.0
+    S[_S.u_cmd, i] = 0.0
+    S[_S.u_rate, i] = 0.0
     S[_S.a_prev, i] = 0.0
     for ch in range(3):
         S[_S.x_c + ch, i] = 0.0
@@ -178,7 +182,10 @@ def transition(i, a, S, E, K, limit, du, dt):
         hi = S[_S.u, i] + du
         u = u if u > lo else lo
         u = u if u < hi else hi
+    S[_S.u_rate, i] = (u - S[_S.u, i]) / dt
     S[_S.u, i] = u
+    S[_S.u_cmd, i] = u
+    S[_S.u_plant, i] = u
     t0 = K[_K.step, i] * dt
     if t0 + dt > E[_E.morph_start, i] and t0 < E[_E.morph_end, i]:
         return True
@@ -198,6 +205,134 @@ def transition(i, a, S, E, K, limit, du, dt):
     S[_S.z + 3, i] = E[_E.phi + 21, i] * z3 + E[_E.phi + 22, i] * z4
     S[_S.z + 4, i] = E[_E.phi + 27, i] * z3 + E[_E.phi + 28, i] * z4
     return False
+
+
+@_inline
+def _servo_mode(delta, rate, command, R, g):
+    """The servo's mode at ``(delta, rate)`` for ``command``: ``(saturated, v)``, ``v`` the
+    mode's input: ``command`` unsaturated, ``+-R`` where the rate command ``g (command -
+    delta)`` exceeds the rate limit."""
+    s = g * (command - delta)
+    if s > R:
+        return True, R
+    if s < -R:
+        return True, -R
+    return False, command
+
+
+@_inline
+def _servo_piece(i, src, col, free, sat, phi, z0, z1, z2, z3, z4, delta, rate, command, R, g,
+                 S, advance_plant):  # fmt: skip
+    """One piece of a servo step: the mode at its start, the mode's exact map for the servo
+    (from rows ``free`` or ``sat`` of ``src[:, col]``) and, if ``advance_plant``, for the plant
+    ``[alpha, q, theta]`` (``phi``: the plant-and-exosystem map of the piece). Returns the
+    servo's new ``(delta, rate)`` and whether the mode held to the piece's end (checked there:
+    unsaturated, the rate command and the rate within ``R``; saturated, still beyond it)."""
+    saturated, v = _servo_mode(delta, rate, command, R, g)
+    m = sat if saturated else free
+    d1 = src[m, col] * delta + src[m + 1, col] * rate + src[m + 4, col] * v
+    r1 = src[m + 2, col] * delta + src[m + 3, col] * rate + src[m + 5, col] * v
+    if advance_plant:
+        for r in range(3):
+            p = phi + 6 * r
+            q = m + 6 + 2 * r
+            S[_S.z + r, i] = (
+                src[p, col] * z0 + src[p + 1, col] * z1 + src[p + 2, col] * z2
+                + src[p + 3, col] * z3 + src[p + 4, col] * z4
+                + src[q, col] * delta + src[q + 1, col] * rate + src[m + 12 + r, col] * v
+            )  # fmt: skip
+        S[_S.z + 3, i] = src[phi + 21, col] * z3 + src[phi + 22, col] * z4
+        S[_S.z + 4, i] = src[phi + 27, col] * z3 + src[phi + 28, col] * z4
+    s1 = g * (command - d1)
+    if saturated:
+        held = s1 * v >= R * R
+    else:
+        held = abs(s1) <= R and abs(r1) <= R
+    return d1, r1, held
+
+
+@_inline
+def servo_transition(i, a, S, E, pool, record, K, limit, dt, substeps):
+    """:func:`transition` with the second-order servo of :mod:`hfv_gym.actuator`: the command
+    ``a`` (a fraction of the position limit, clipped) is held over the step; the servo and the
+    plant advance together by the exact map of the servo's mode at the step's start.
+
+    Where the mode does not hold to the step's end, the step is redone in ``substeps`` pieces,
+    each in the mode at its own start, and a piece whose mode does not hold is redone in
+    ``substeps`` finer pieces (the maps of the record's cold rows): the error of a mode change
+    inside the finest piece is what remains (``docs/model.md`` states it). Then the rate is
+    kept within ``R`` and the deflection within the position limit (an inelastic stop).
+
+    Returns True, with only the servo advanced, where the step overlaps the morph; the caller
+    integrates the plant with ``u_plant``, the mean of the deflection at the step's ends."""
+    c = np.float64(a)
+    c = c if c > -1.0 else -1.0
+    c = (c if c < 1.0 else 1.0) * limit
+    S[_S.u_cmd, i] = c
+    R = E[_E.servo_rate, i]
+    g = E[_E.servo_gain, i]
+    delta = S[_S.u, i]
+    rate = S[_S.u_rate, i]
+    t0 = K[_K.step, i] * dt
+    plant = not (t0 + dt > E[_E.morph_start, i] and t0 < E[_E.morph_end, i])
+    z0 = S[_S.z, i]
+    z1 = S[_S.z + 1, i]
+    z2 = S[_S.z + 2, i]
+    z3 = S[_S.z + 3, i]
+    z4 = S[_S.z + 4, i]
+    d1, r1, held = _servo_piece(i, E, i, _E.servo_free, _E.servo_saturated, _E.phi, z0, z1, z2,
+                                z3, z4, delta, rate, c, R, g, S, plant)  # fmt: skip
+    if not held:  # again from the step's start, in pieces
+        _put_z(S, i, z0, z1, z2, z3, z4)
+        rec = pool[record]
+        d1 = delta
+        r1 = rate
+        for _ in range(substeps):
+            y0 = S[_S.z, i]
+            y1 = S[_S.z + 1, i]
+            y2 = S[_S.z + 2, i]
+            y3 = S[_S.z + 3, i]
+            y4 = S[_S.z + 4, i]
+            d0 = d1
+            r0 = r1
+            d1, r1, held = _servo_piece(i, rec, i, _E.servo_free_sub, _E.servo_saturated_sub,
+                                        _E.phi_sub, y0, y1, y2, y3, y4, d0, r0, c, R, g, S,
+                                        plant)  # fmt: skip
+            if not held:  # this piece again, in finer pieces
+                _put_z(S, i, y0, y1, y2, y3, y4)
+                d1 = d0
+                r1 = r0
+                for _ in range(substeps):
+                    d1, r1, held = _servo_piece(
+                        i, rec, i, _E.servo_free_fine, _E.servo_saturated_fine, _E.phi_fine,
+                        S[_S.z, i], S[_S.z + 1, i], S[_S.z + 2, i], S[_S.z + 3, i],
+                        S[_S.z + 4, i], d1, r1, c, R, g, S, plant,
+                    )  # fmt: skip
+                    r1 = r1 if r1 < R else R
+                    r1 = r1 if r1 > -R else -R
+            r1 = r1 if r1 < R else R
+            r1 = r1 if r1 > -R else -R
+    r1 = r1 if r1 < R else R
+    r1 = r1 if r1 > -R else -R
+    if d1 > limit:
+        d1 = limit
+        r1 = r1 if r1 < 0.0 else 0.0
+    elif d1 < -limit:
+        d1 = -limit
+        r1 = r1 if r1 > 0.0 else 0.0
+    S[_S.u_plant, i] = 0.5 * (delta + d1)
+    S[_S.u, i] = d1
+    S[_S.u_rate, i] = r1
+    return not plant
+
+
+@_inline
+def _put_z(S, i, z0, z1, z2, z3, z4):
+    S[_S.z, i] = z0
+    S[_S.z + 1, i] = z1
+    S[_S.z + 2, i] = z2
+    S[_S.z + 3, i] = z3
+    S[_S.z + 4, i] = z4
 
 
 @_inline
@@ -223,6 +358,7 @@ def observation(
     E,
     nkey,
     noisy,
+    delayed,
     tracked0,
     tracked1,
     tracked2,
@@ -235,16 +371,26 @@ def observation(
     (:mod:`hfv_gym.observation`); returns the absolute measured tracking errors of the three
     channels (those of untracked channels are not used).
 
-    The measurement is the true state plus Gaussian noise of the episode's standard deviation,
-    drawn from the stream of ``(noise key, step)``; the rates are backward differences of the
-    measurements, zero at the episode's start.
+    The measurement is the true state ``delay`` steps ago (the episode's; the state at t = 0
+    until then) plus Gaussian noise of the episode's standard deviation, drawn from the stream of
+    ``(noise key, step)``; the deflection sensor has the same delay and no noise. The rates are
+    backward differences of the measurements, zero at the episode's start. An observation of
+    HFV-v0's width has no deflection entry.
     """
     h_step = _mix(nkey[i] ^ (np.uint64(k) + _GOLDEN)) if noisy else np.uint64(0)
+    source = _S.z
+    if delayed:  # keep this step's truth in the ring, read the one `delay` steps back
+        slot = _S.history + 4 * (k % _HISTORY)
+        for ch in range(3):
+            S[slot + ch, i] = S[_S.z + ch, i]
+        S[slot + 3, i] = S[_S.u, i]
+        back = k - np.int64(E[_E.delay, i])
+        source = _S.history + 4 * ((back if back > 0 else 0) % _HISTORY)
     e0 = 0.0
     e1 = 0.0
     e2 = 0.0
     for ch in range(3):
-        x = S[_S.z + ch, i]
+        x = S[source + ch, i]
         if noisy:
             x = x + _normal(h_step, ch) * E[_E.noise + ch, i]
         xc = S[_S.x_c + ch, i]
@@ -268,7 +414,10 @@ def observation(
         S[_S.x_meas_prev + ch, i] = x
         obs[i, _O.tracked_alpha + ch] = tracked
     obs[i, _O.dS] = S[_S.dS, i] / dS_max
-    obs[i, _O.elevator_prev] = S[_S.u, i] * inv_limit
+    obs[i, _O.elevator_prev] = S[_S.u_cmd, i] * inv_limit
+    if obs.shape[1] > _O.elevator:
+        measured = S[source + 3, i] if delayed else S[_S.u, i]
+        obs[i, _O.elevator] = measured * inv_limit
     return e0, e1, e2
 
 
@@ -281,6 +430,8 @@ def write_info(i, t, S, E, info):
         info[i, _I.disturbance + ch] = E[_E.amplitude + ch, i] * S[_S.z + 3, i]
         info[i, _I.reference + ch] = S[_S.x_c + ch, i]
     info[i, _I.elevator] = S[_S.u, i]
+    info[i, _I.elevator_command] = S[_S.u_cmd, i]
+    info[i, _I.elevator_rate] = S[_S.u_rate, i]
     info[i, _I.dS] = S[_S.dS, i]
     info[i, _I.inertia] = E[_E.inertia, i]
     info[i, _I.d_mu] = E[_E.d_mu, i]
@@ -369,6 +520,9 @@ def _advance_range(mode, lo, hi, a, mask, E, pool, S, K, flags, nkey, cfg, obs, 
     w_action = cfg[_C.w_action]
     w_slew = cfg[_C.w_slew]
     rate_scale = cfg[_C.rate_scale]
+    actuated = cfg[_C.actuated] > 0.0
+    delayed = cfg[_C.delayed] > 0.0
+    substeps = np.int64(cfg[_C.substeps])
     H = E.shape[0]  # the hot fields; the rest is read from the episode's record in the pool
     pending = 0
     done = 0
@@ -395,7 +549,11 @@ def _advance_range(mode, lo, hi, a, mask, E, pool, S, K, flags, nkey, cfg, obs, 
                 if K[_K.built, i] < e + 1:
                     starving += 1
             at_reset = True
-        elif transition(i, a[i], S, E, K, limit, du, dt):
+        elif (
+            servo_transition(i, a[i], S, E, pool, K[_K.episode, i] % Q, K, limit, dt, substeps)
+            if actuated
+            else transition(i, a[i], S, E, K, limit, du, dt)
+        ):
             flags[_F.pending, i] = 1
             pending += 1
             continue
@@ -408,7 +566,7 @@ def _advance_range(mode, lo, hi, a, mask, E, pool, S, K, flags, nkey, cfg, obs, 
             K[_K.step, i] = k
         t = k * dt
         update_commands(i, t, record, pool, S, M)
-        e0, e1, e2 = observation(i, k, at_reset, S, E, nkey, noisy, tracked0, tracked1,
+        e0, e1, e2 = observation(i, k, at_reset, S, E, nkey, noisy, delayed, tracked0, tracked1,
                                  tracked2, rate_scale, dS_max, inv_limit, obs)  # fmt: skip
         write_info(i, t, S, E, info)
         if at_reset:
@@ -417,7 +575,7 @@ def _advance_range(mode, lo, hi, a, mask, E, pool, S, K, flags, nkey, cfg, obs, 
                 term[i] = False
                 trunc[i] = False
             continue
-        a_applied = S[_S.u, i] * inv_limit
+        a_applied = S[_S.u_cmd, i] * inv_limit  # the command after the limits
         rewards[i] = reward(e0, e1, e2, tracked0, tracked1, tracked2, a_applied,
                             S[_S.a_prev, i], sharp, wide, tracking_scale, w_action,
                             w_slew)  # fmt: skip

@@ -21,17 +21,27 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from hfv_gym import step as kernel
+from hfv_gym.actuator import Actuator
 from hfv_gym.core import (
     DesignModel,
     design_model,
-    episode_map,
     make_config,
     validate_draws,
     validate_seed,
+    with_nominal_servo,
 )
-from hfv_gym.episodes import EpisodeTable
+from hfv_gym.episodes import SERVO_SUBSTEPS, EpisodeTable, hot_rows
 from hfv_gym.integration import MORPH_SETTLED, morph_step
-from hfv_gym.layouts import CONFIG, COUNTERS, EPISODE, FLAGS, INFO, OBSERVATION, STATE
+from hfv_gym.layouts import (
+    CONFIG,
+    COUNTERS,
+    EPISODE,
+    FLAGS,
+    INFO,
+    OBSERVATION,
+    OBSERVATION_V0_SIZE,
+    STATE,
+)
 from hfv_gym.numba_tools import use_threads
 from hfv_gym.observation import OBS_BOUND, RAD_TO_DEG
 from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
@@ -92,12 +102,15 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         dt: float = 0.01,
         preset: str | None = None,
         params=None,
-        elevator_limit_deg: float = 10.0,
+        actuator: str | Actuator | None = None,
+        elevator_limit_deg: float | None = None,
         elevator_rate_limit_deg: float | None = None,
+        sensor_delay_steps: int | None = None,
         sensor_noise: float | None = None,
         alpha_limit_deg: float = 30.0,
         theta_limit_deg: float = 30.0,
         morph_rate: float = 1000.0,
+        observation_version: int = 1,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
@@ -107,11 +120,14 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r} is not supported; use hfv-view (rerun)")
         self.config = make_config(
-            scenario, dt=dt, preset=preset, params=params,
+            scenario, dt=dt, preset=preset, params=params, actuator=actuator,
             elevator_limit_deg=elevator_limit_deg, elevator_rate_limit_deg=elevator_rate_limit_deg,
-            sensor_noise=sensor_noise, alpha_limit_deg=alpha_limit_deg,
-            theta_limit_deg=theta_limit_deg, morph_rate=morph_rate,
+            sensor_delay_steps=sensor_delay_steps, sensor_noise=sensor_noise,
+            alpha_limit_deg=alpha_limit_deg, theta_limit_deg=theta_limit_deg,
+            morph_rate=morph_rate,
         )  # fmt: skip
+        self.observation_version, width = observation_size(observation_version, self.config)
+        self.observation_labels = OBSERVATION.names[:width]
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
         if max_episode_steps is None:
@@ -119,7 +135,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self.max_episode_steps = _positive_int("max_episode_steps", max_episode_steps)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.single_observation_space = gym.spaces.Box(
-            -OBS_BOUND, OBS_BOUND, (OBSERVATION.size,), np.float32
+            -OBS_BOUND, OBS_BOUND, (len(self.observation_labels),), np.float32
         )
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -139,7 +155,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         N, cfg, T = self.num_envs, self.config, self._table
         self._Q = self.PREFETCH_DEPTH + 1  # pool slots: the running episode's and the prefetched
         self._S = np.zeros((N, STATE.size)).T
-        self._E = np.ascontiguousarray(T.empty(N)[: T.HOT].T).T  # the running episodes' hot rows
+        self._hot = hot_rows(cfg)
+        self._E = np.ascontiguousarray(T.empty(N)[: self._hot].T).T  # the running episodes' hot rows
         self._K = np.zeros((COUNTERS.size, N), dtype=np.int64)
         self._K[COUNTERS.at.built] = -1  # no episode prefetched yet
         self._flags = np.zeros((FLAGS.size, N), dtype=np.uint8)
@@ -177,6 +194,9 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         c[at.w_action] = W_ACTION
         c[at.w_slew] = W_SLEW
         c[at.rate_scale] = RAD_TO_DEG / cfg.dt
+        c[at.actuated] = float(cfg.scenario.actuated)
+        c[at.delayed] = float(cfg.scenario.max_delay > 0)
+        c[at.substeps] = SERVO_SUBSTEPS
         self._cfg = c
 
     def design_model(self) -> DesignModel:
@@ -194,7 +214,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         of ``_E`` (the map changes once the morph settles) over the rest of their records."""
         slots = self._K[COUNTERS.at.episode, idx] % self._Q
         columns = self._pool[slots, :, idx].T.copy()
-        columns[: self._table.HOT] = self._E[:, idx]
+        columns[: self._hot] = self._E[:, idx]
         return columns
 
     # -- reset -------------------------------------------------------------------------------
@@ -226,7 +246,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
             self._refill(1, self._Q - 1)
         else:
             self._refill(0, self._Q - 1)
-        self._E[:] = self._pool[running, : self._table.HOT, everyone].T
+        self._E[:] = self._pool[running, : self._hot, everyone].T
         out = self._outputs()
         self._advance(kernel.MODE_BEGIN, np.ones(self.num_envs, dtype=bool), *out)
         self._started = True
@@ -280,6 +300,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
                     f"options['draws'] must be a DrawBatch or a list of EpisodeDraw, got {forced!r}"
                 )
             forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands)
+        forced = with_nominal_servo(self.config, forced)
         if len(forced) != self.num_envs or forced.command_times.shape[1] != self._table.M:
             raise ValueError(
                 f"options['draws'] must have num_envs = {self.num_envs} entries of "
@@ -296,7 +317,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         U = kernel.uniforms(keys, episodes, scenario.n_uniforms, self._threads)
         # Drawn episodes meet validate_draws' rules by construction (Scenario.__post_init__
         # bounds every range), so only forced draws are checked: this runs on every refill.
-        draws = scenario.sample_batch(U, cfg.params)
+        draws = scenario.sample_batch(U, cfg.params)  # the servo and delay: the scenario's
         return self._table.build(cfg, draws, self._threads)
 
     def _refill(self, first: int, last: int) -> None:
@@ -365,7 +386,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     def _outputs(self):
         """Fresh output arrays of one step (callers may keep what a step returned)."""
         N = self.num_envs
-        obs = np.empty((N, OBSERVATION.size), dtype=np.float32)
+        obs = np.empty((N, len(self.observation_labels)), dtype=np.float32)
         flags = np.empty(N, dtype=bool), np.empty(N, dtype=bool)
         return obs, np.empty(N), *flags, np.empty((N, INFO.size))
 
@@ -391,15 +412,16 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         return 0, pending, done, starving
 
     def _morph(self) -> None:
-        """Integrate the steps the pass left pending (they overlap the morph of eq 80); once the
-        morph has settled, the post-morph one-step map replaces the episode's map."""
+        """Integrate the steps the pass left pending (they overlap the morph of eq 80) with the
+        deflection the pass left in ``u_plant``; once the morph has settled, the post-morph maps
+        replace the episode's (the hot rows here, the cold ones in its record of the pool)."""
         cfg, S, T = self.config, self._S, self._table
         idx = np.flatnonzero(self._flags[FLAGS.at.pending])
         t0 = self._K[COUNTERS.at.step, idx] * cfg.dt
         z = STATE.slice("z")
         draws = T.draws(self._running(idx))
         S[z, idx] = morph_step(cfg.params, draws, cfg.morph_rate, t0, cfg.dt, S[z, idx].T,
-                               S[STATE.at.u, idx]).T  # fmt: skip
+                               S[STATE.at.u_plant, idx]).T  # fmt: skip
         t1 = t0 + cfg.dt
         S[STATE.at.dS, idx] = np.where(
             t1 >= draws.morph_time,
@@ -410,11 +432,14 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         settled = t1 >= draws.morph_time + MORPH_SETTLED / cfg.morph_rate
         if settled.any():
             done = idx[settled]
-            after = T.draws(self._running(done))
-            Phi = episode_map(cfg, after, after.morph_amplitude)
-            self._E[EPISODE.slice("phi"), done] = Phi.reshape(len(done), 30).T
-            self._E[EPISODE.at.morph_start, done] = np.inf
-            self._E[EPISODE.at.morph_end, done] = np.inf
+            columns = self._running(done)
+            after = T.draws(columns)
+            T.write_maps(cfg, after, after.morph_amplitude, columns)
+            columns[EPISODE.at.morph_start] = np.inf
+            columns[EPISODE.at.morph_end] = np.inf
+            self._E[:, done] = columns[: self._hot]
+            slots = self._K[COUNTERS.at.episode, done] % self._Q
+            self._pool[slots, self._hot :, done] = columns[self._hot :].T
 
     def _warn_non_finite(self, terminated: np.ndarray, info: np.ndarray) -> None:
         state = info[:, INFO.slice("state")]
@@ -440,6 +465,28 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._pool = self._pool_records.transpose(0, 2, 1)
+
+
+#: The observation versions: HFV-v0 (17 entries, the ideal undelayed elevator only) and HFV-v1
+#: (18: with the measured deflection).
+OBSERVATION_VERSIONS = (0, 1)
+
+
+def observation_size(version, config) -> tuple[int, int]:
+    """``(version, entries)`` of the observation of ``version`` for ``config``; ValueError for an
+    unknown version, or for v0 with a servo or a measurement delay (v0 has no deflection
+    sensor, so a policy built for it cannot see what an actuated task needs)."""
+    if isinstance(version, (bool, np.bool_)) or version not in OBSERVATION_VERSIONS:
+        raise ValueError(f"observation_version must be one of {OBSERVATION_VERSIONS}, "
+                         f"got {version!r}")  # fmt: skip
+    scenario = config.scenario
+    if version == 0 and (scenario.actuated or scenario.max_delay > 0):
+        raise ValueError(
+            f"HFV-v0 (observation_version=0) has the ideal, undelayed elevator only; scenario "
+            f"{scenario.name!r} has actuator {scenario.actuator!r} and a delay of up to "
+            f"{scenario.max_delay} steps: use HFV-v1"
+        )
+    return int(version), OBSERVATION_V0_SIZE if version == 0 else OBSERVATION.size
 
 
 def default_threads(num_envs: int) -> int:

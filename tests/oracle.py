@@ -16,6 +16,7 @@ from hfv_gym.core import (
     initial_plant_states,
     make_config,
     validate_draws,
+    with_nominal_servo,
 )
 from hfv_gym.integration import MORPH_SETTLED, morph_step
 from hfv_gym.observation import OBS_BOUND, RAD_TO_DEG
@@ -23,7 +24,7 @@ from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
 from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
 from hfv_gym.streams import noise_keys, normals, uniforms
 
-N_OBS = 17
+N_OBS = 18  # HFV-v1: the ideal elevator's measured deflection is the applied one
 
 
 def validate_action(action: Any, n: int | None = None) -> np.ndarray:
@@ -61,7 +62,7 @@ class OracleEnv(gym.Env):
         dt: float = 0.01,
         preset: str | None = None,
         params=None,
-        elevator_limit_deg: float = 10.0,
+        elevator_limit_deg: float | None = None,
         elevator_rate_limit_deg: float | None = None,
         sensor_noise: float | None = None,
         alpha_limit_deg: float = 30.0,
@@ -107,7 +108,8 @@ class OracleEnv(gym.Env):
         forced = (options or {}).get("draw")
         scenario = self.config.scenario
         if forced is not None:
-            draws = DrawBatch.from_draws([forced], scenario.max_commands)
+            draws = with_nominal_servo(self.config, DrawBatch.from_draws([forced],
+                                                                         scenario.max_commands))
         else:
             draws = scenario.sample_batch(
                 uniforms([self._key], [self._episode], scenario.n_uniforms), self.config.params
@@ -127,6 +129,7 @@ class OracleEnv(gym.Env):
         self._z = initial_plant_states(draws)[0].tolist()
         self._k = 0
         self._u = 0.0
+        self._u_rate = 0.0
         self._a_prev = 0.0
         self._amplitude = draws.disturbance_amplitude[0]
         self._cmd_index = -1
@@ -161,6 +164,7 @@ class OracleEnv(gym.Env):
         else:
             self._z = advance_one(self._Phi_rows, self._z, u)
         self._k += 1
+        self._u_rate = (u - self._u) / cfg.dt
         self._u = u
         obs, abs_error = self._observe()
         a_applied = u / cfg.elevator_limit
@@ -229,6 +233,7 @@ class OracleEnv(gym.Env):
                 e[0] * c, e[1] * c, e[2] * c,
                 rate[0] * c, rate[1] * c, rate[2] * c,
                 self._dS_now / cfg.params.dS_max, self._u / cfg.elevator_limit, *m,
+                self._u / cfg.elevator_limit,
             ],
             dtype=np.float32,
         )  # fmt: skip
@@ -240,6 +245,8 @@ class OracleEnv(gym.Env):
             "t": t,
             "state": np.array(self._x_true),
             "elevator": self._u,
+            "elevator_command": self._u,
+            "elevator_rate": self._u_rate,
             "dS": self._dS_now,
             "disturbance": self._amplitude * self._z[3],  # d(t) = a sin(omega t + phase)
             "reference": np.array(self._x_c),

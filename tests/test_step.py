@@ -219,7 +219,7 @@ def test_num_threads_is_validated(bad):
 
 
 def test_layouts_are_declared_once_and_the_observation_labels_come_from_them():
-    assert OBSERVATION_LABELS == OBSERVATION.names and OBSERVATION.size == 17
+    assert OBSERVATION_LABELS == OBSERVATION.names and OBSERVATION.size == 18
     assert EPISODE.slice("phi") == slice(0, 30) and INFO.slice("state") == slice(1, 4)
     for layout in ALL:
         starts = [getattr(layout.at, name) for name in layout.names]

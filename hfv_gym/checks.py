@@ -1,0 +1,28 @@
+"""The number rules every argument of the package is checked by: refused with its name and value."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def real_number(name: str, value) -> float:
+    """``value`` as a finite float (Python or numpy reals; not bool or str); ValueError naming
+    ``name`` and the value otherwise."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise ValueError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def positive_number(name: str, value) -> float:
+    """:func:`real_number` that must be > 0."""
+    value = real_number(name, value)
+    if not value > 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
