@@ -6,7 +6,12 @@ observation keeps (the previous state for the rate estimates, the previous defle
 policy linearized at trim (:mod:`benchmarks.linearize`). Broken at the actuator's input, with
 python-control's sign convention (negative feedback, ``1 + L``)::
 
-    L(z) = -C(z) P(z),   P: deflection u_k -> m_k = [x_k, x_{k-1}, u_{k-1}],   C: m_k -> u_k
+    L(z) = -C(z) P(z),   P: command u_k -> m_k = [x_k, x_{k-1}, u_{k-1}, delta_k],   C: m_k -> u_k
+
+With a servo (``design.actuator`` not ideal) the plant includes it, unsaturated
+(``design.actuated_model``). Not in the loop: the limits (the loop is linear at trim) and the
+measurement delay (``design.sensor_delay_steps``; 0 for every built-in scenario but the
+actuated ones, whose margins are then those of the undelayed loop).
 
 Margins, from the frequency response ``L(e^{j w dt})`` over ``0 < w <= pi / dt``:
 
@@ -51,22 +56,33 @@ class Margins:
 
 
 def loop(controller: LinearController, design: DesignModel, dS: float):
-    """``L(z)`` of the module docstring as a python-control state-space system."""
+    """``L(z)`` of the module docstring as a python-control state-space system.
+
+    Its states: the plant ``z`` (``[alpha, q, theta]``, with a servo also ``[delta,
+    delta_dot]``: ``design.actuated_model``), ``x_{k-1}``, ``u_{k-1}``, the controller's ``s``.
+    """
     import control
 
-    A, B = design.linear_model(dS)
+    A, B = design.linear_model(dS) if design.actuator.ideal else design.actuated_model(dS)
     Phi, Gamma, _ = zoh_maps(A, B, design.dt)
-    ns = controller.F.shape[0]
-    n = 7 + ns
+    nz, ns = len(Phi), controller.F.shape[0]
+    u_prev = nz + 3
+    n = u_prev + 1 + ns
+    M = np.zeros((8, n))  # m = M [z, x_{k-1}, u_{k-1}, s]
+    M[0:3, 0:3] = np.eye(3)
+    M[3:6, nz : nz + 3] = np.eye(3)
+    M[6, u_prev] = 1.0
+    M[7, u_prev if design.actuator.ideal else 3] = 1.0  # the deflection: the command, or delta
     AL = np.zeros((n, n))
-    AL[0:3, 0:3] = Phi
-    AL[3:6, 0:3] = np.eye(3)  # x_{k-1}
-    AL[7:, 0:7] = controller.G
-    AL[7:, 7:] = controller.F
+    AL[:nz, :nz] = Phi
+    AL[nz : nz + 3, 0:3] = np.eye(3)  # x_{k-1}
+    AL[u_prev + 1 :] = controller.G @ M
+    AL[u_prev + 1 :, u_prev + 1 :] += controller.F
     BL = np.zeros((n, 1))
-    BL[0:3] = Gamma
-    BL[6, 0] = 1.0  # u_{k-1}
-    CL = -np.concatenate([controller.D, controller.H], axis=1)
+    BL[:nz] = Gamma
+    BL[u_prev, 0] = 1.0  # u_{k-1}
+    CL = -(controller.D @ M)
+    CL[:, u_prev + 1 :] -= controller.H
     return control.ss(AL, BL, CL, np.zeros((1, 1)), design.dt)
 
 

@@ -8,6 +8,8 @@ units and the loss-of-control rule are those of :mod:`hfv_gym.metrics`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hfv_gym.metrics import (
@@ -43,8 +45,9 @@ def episode_metrics(trajectory, i: int) -> list[tuple[str, str, float]]:
         "control_tv": total_variation(trajectory.elevator[:n, i]),
         "saturation_time": saturation_time(u, trajectory.elevator_limit, trajectory.dt),
     }
-    rate = np.diff(trajectory.elevator[:n, i]) / trajectory.dt  # backward difference per step
-    limit = trajectory.elevator_rate_limit
+    rate = trajectory.elevator_rate[1:n, i]  # the environment's, over each recorded step
+    limit = float(trajectory.elevator_rate_limit[i])
+    limit = None if math.isinf(limit) else limit
     control["rate_limit_time"] = rate_limit_time(rate, limit, trajectory.dt)
     rows += [("elevator", metric, lost_control_cost(v, lost)) for metric, v in control.items()]
     rows.append(("elevator", "peak_deflection", peak_deflection(u)))

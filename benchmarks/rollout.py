@@ -45,6 +45,7 @@ class Trajectory:
     reference: np.ndarray  # (T+1, N, 3) rad
     observation: np.ndarray  # (T+1, N, 17) what the policy saw
     elevator: np.ndarray  # (T+1, N) deflection held over the previous step, rad
+    elevator_rate: np.ndarray  # (T+1, N) its rate, rad/s (ideal: the step's change over dt)
     dS: np.ndarray  # (T+1, N) m^2
     disturbance: np.ndarray  # (T+1, N, 3) d(t)
     action: np.ndarray  # (T, N) normalised action
@@ -53,7 +54,7 @@ class Trajectory:
     terminated: np.ndarray  # (N,) bool: loss of control
     tracked: tuple[bool, bool, bool]
     elevator_limit: float  # rad
-    elevator_rate_limit: float | None  # rad/s; None: the actuator has no rate limit
+    elevator_rate_limit: np.ndarray  # (N,) each episode's servo rate limit, rad/s; inf: none
     params: VehicleParams  # the vehicle that ran (its nominal values; the draws hold the rest)
     constraints: Constraints  # the scenario's limits of the constraint metrics
     draws: DrawBatch
@@ -160,6 +161,7 @@ def rollout_batch(
             reference=rec.reference[:cut],
             observation=rec.observation[:cut],
             elevator=rec.elevator[:cut],
+            elevator_rate=rec.elevator_rate[:cut],
             dS=rec.dS[:cut],
             disturbance=rec.disturbance[:cut],
             action=rec.action[:last],
@@ -168,7 +170,7 @@ def rollout_batch(
             terminated=rec.terminated_any,
             tracked=scenario.tracked,
             elevator_limit=venv.config.elevator_limit,
-            elevator_rate_limit=_rate_limit(venv.config),
+            elevator_rate_limit=np.asarray(draws[j].actuator_rate_limit, dtype=float),
             params=venv.config.params,
             constraints=scenario.constraints,
             draws=draws[j],
@@ -176,12 +178,6 @@ def rollout_batch(
             predict_seconds=spent * len(seeds) / N,  # shared calls, split by rows
         ))  # fmt: skip
     return out
-
-
-def _rate_limit(config) -> float | None:
-    """The actuator's rate limit, rad/s (None: none)."""
-    actuator = getattr(config, "actuator", None)
-    return actuator.rate_limit if actuator is not None else config.elevator_rate_limit
 
 
 def _seeds(seeds) -> np.ndarray:
@@ -197,6 +193,7 @@ class _Recorder:
         self.reference = np.zeros((T + 1, N, 3))
         self.observation = np.zeros((T + 1, N, n_obs), dtype=np.float32)
         self.elevator = np.zeros((T + 1, N))
+        self.elevator_rate = np.zeros((T + 1, N))
         self.dS = np.zeros((T + 1, N))
         self.disturbance = np.zeros((T + 1, N, 3))
         self.action = np.zeros((T, N), dtype=np.float32)
@@ -223,6 +220,7 @@ class _Recorder:
         everyone = k == 0 or not self.done.any()  # the common case: a plain copy
         for name, value in (("state", info["state"]), ("reference", info["reference"]),
                             ("observation", obs), ("elevator", info["elevator"]),
+                            ("elevator_rate", info["elevator_rate"]),
                             ("dS", info["dS"]), ("disturbance", info["disturbance"])):  # fmt: skip
             row = getattr(self, name)
             if everyone:

@@ -35,9 +35,10 @@ Conventions (stated once, used everywhere):
 - constraint metrics, against the limits the scenario names (:mod:`hfv_gym.constraints`): time
   beyond the alpha and the q limit (``|x| > limit``), counted over the samples after each step,
   each standing for one ``dt``, s; peak ``|q|`` (rad/s); time at the elevator's rate limit
-  (``|delta_e[k] - delta_e[k-1]| / dt`` within ``LIMIT_TOLERANCE`` = 0.1 % of the limit, the
-  tolerance of time in saturation; NaN when the actuator has no rate limit), s; peak ``|rate|``
-  (rad/s); peak ``|Nys|``, the normal load factor of eq 78 (g) with ``alphadot`` and ``qdot`` the
+  (the environment's ``info["elevator_rate"]``: the servo's rate, or for the ideal elevator
+  ``(delta_e[k] - delta_e[k-1]) / dt``; within ``LIMIT_TOLERANCE`` = 0.1 % of the episode's
+  rate limit, the tolerance of time in saturation; NaN when the actuator has no rate limit), s;
+  peak ``|rate|`` (rad/s); peak ``|Nys|``, the normal load factor of eq 78 (g) with ``alphadot`` and ``qdot`` the
   true state derivative of the plant that ran (its inertia, ``d_mu*``, ``dS(t)`` and ``d(t)``).
 - loss of control: 1 if the episode terminated (``|alpha|`` or ``|theta|`` past its limit), else 0;
   its mean over seeds is the loss-of-control rate.
@@ -87,7 +88,7 @@ METRICS: dict[str, tuple[str, str, str]] = {
     "peak_deflection": ("elevator", "rad", "max |delta_e|"),
     "saturation_time": ("elevator", "s", "time at the elevator position limit"),
     "rate_limit_time": ("elevator", "s", "time at the elevator rate limit (NaN: none)"),
-    "peak_rate": ("elevator", "rad/s", "max |d delta_e / dt| (backward difference)"),
+    "peak_rate": ("elevator", "rad/s", "max |d delta_e / dt| (info['elevator_rate'])"),
     "alpha_excess_time": ("constraint", "s", "time with |alpha| beyond the scenario's limit"),
     "q_excess_time": ("constraint", "s", "time with |q| beyond the scenario's limit"),
     "peak_q": ("constraint", "rad/s", "max |q|"),

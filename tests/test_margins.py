@@ -52,10 +52,10 @@ def test_the_numerical_linearization_of_lqr_is_its_closed_form(design, where):
     c = linearize(lqr, design, dS)
     K = np.array(lqr.gain(float(dS)))  # u = -(K0 alpha + K1 q + K2 theta + K3 zeta)
     assert c.D[0, :3] == pytest.approx(-K[:3], rel=1e-6)
-    assert c.D[0, 3:] == pytest.approx(np.zeros(4), abs=1e-9)  # no rates, no previous deflection
+    assert c.D[0, 3:] == pytest.approx(np.zeros(5), abs=1e-9)  # no rates, no deflection
     assert c.H[0] == pytest.approx([-K[3]], rel=1e-6)
     assert c.F == pytest.approx(np.eye(1), abs=1e-9)
-    assert c.G[0] == pytest.approx([0.0, 0.0, design.dt, 0, 0, 0, 0], abs=1e-9)
+    assert c.G[0] == pytest.approx([0.0, 0.0, design.dt, 0, 0, 0, 0, 0], abs=1e-9)
     # closing the loop gives the closed-loop poles dlqr designed (plus the loop's memory at 0)
     L = loop(c, design, dS)
     poles = np.linalg.eigvals(L.A - L.B @ L.C)
@@ -88,3 +88,37 @@ def test_a_tuple_state_with_its_batch_axis_inside_is_linearized(design):
     assert c.H[0, 0] == pytest.approx(-3.0, rel=1e-3)
     assert c.F[0, 0] == pytest.approx(1.0, abs=1e-6)
     assert c.G[0, 2] == pytest.approx(design.dt, rel=1e-6)
+
+
+def test_a_servo_enters_the_loop_and_a_fast_one_changes_little(design):
+    import dataclasses
+
+    from hfv_gym.actuator import Actuator
+
+    lqr = make_controller("lqr-integral", design)
+    ideal = loop_margins(loop(linearize(lqr, design), design, 0.0))
+    fast = dataclasses.replace(design, actuator=Actuator(3000.0, 0.7, rate_limit_deg=1e5))
+    slow = dataclasses.replace(design, actuator=Actuator(60.0, 0.7, rate_limit_deg=1e5))
+    m_fast = loop_margins(loop(linearize(lqr, fast), fast, 0.0))
+    m_slow = loop_margins(loop(linearize(lqr, slow), slow, 0.0))
+    assert len(loop(linearize(lqr, fast), fast, 0.0).A) == len(loop(linearize(lqr, design),
+                                                                     design, 0.0).A) + 2  # fmt: skip
+    assert m_fast.phase_margin_deg == pytest.approx(ideal.phase_margin_deg, abs=3.0)
+    assert m_slow.phase_margin_deg < ideal.phase_margin_deg - 10.0  # the servo's phase lag
+
+
+class V0OnlyPolicy:
+    """Accepts HFV-v0's 17 entries only, as a learned agent trained on v0 does."""
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.atleast_2d(observation)
+        if obs.shape[1] != 17:
+            raise ValueError(f"expected 17 entries, got {obs.shape[1]}")
+        return (-0.1 * obs[:, 2:3]).astype(np.float32), None
+
+
+def test_a_v0_policy_is_linearized_on_v0s_observation(design):
+    c = linearize(V0OnlyPolicy(), design)
+    # u = -0.1 theta_deg x limit: per rad of theta, -0.1 (180 / pi) limit
+    assert c.D[0, 2] == pytest.approx(-0.1 * 180 / math.pi * design.elevator_limit, rel=1e-4)
+    assert c.F.shape == (0, 0)
