@@ -152,3 +152,11 @@ def test_the_template_installs_with_pip_and_runs_through_the_quick_suite(tmp_pat
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["plugins"]["template-lqr"]["distribution"] == "hfv-policy-template"
     assert "template-lqr" in (out / "report.md").read_text()
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_hfv_view_finds_a_registered_plugin_and_a_spec(installed):
+    from benchmarks.view import record_episodes
+
+    trajectories = record_episodes("pitch-hybrid", 0, ["zero", "fake_plugin:good"], max_steps=5)
+    assert [t.policy for t in trajectories] == ["zero", "fake_plugin.good"]  # entity-path safe
