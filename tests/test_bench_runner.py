@@ -168,7 +168,7 @@ def test_run_unit_is_pure_and_returns_tidy_rows():
     assert a.rows == b.rows
     scenario, policy, seed, channel, metric, value = a.rows[0]
     assert (scenario, policy) == ("a", "pid-cascade") and seed in (0, 1)
-    assert {r[3] for r in a.rows} == {"theta", "elevator", "episode"}
+    assert {r[3] for r in a.rows} == {"theta", "elevator", "constraint", "episode"}
 
 
 HOLD_THE_LOCK = """
