@@ -12,9 +12,10 @@ ON_POLICY = ("ppo", "ppo_lstm")
 #: the benchmark's seeds 0..N-1, its held-out seeds 1_000_000 + s and the evaluation seeds.
 TRAIN_SEED_BASE = 5_000_000
 #: Model selection (the best checkpoint of a run) sees only the validation set: episodes of
-#: VALIDATION_SCENARIO, the training distribution and no benchmark scenario, on the first
-#: ``eval_episodes`` seeds of VALIDATION_SEEDS, a block no suite uses (the benchmark runs seeds
-#: 0..N-1 and its held-out scenario 1_000_000 + s; tests check the two never meet).
+#: the training scenario itself (the training distribution, no benchmark scenario), on the
+#: first ``eval_episodes`` seeds of VALIDATION_SEEDS, a block no suite uses (the benchmark runs
+#: seeds 0..N-1 and its held-out scenario 1_000_000 + s; tests check the two never meet).
+#: VALIDATION_SCENARIO is the default training scenario's.
 VALIDATION_SCENARIO = "train"
 #: First validation seed.
 EVAL_SEED = 10_000
@@ -51,7 +52,7 @@ class TrainConfig:
     n_envs: int | None = None
     """number of parallel environments (default: n_envs of the hyperparameter file)"""
     eval_scenario: str = "pitch-hybrid"
-    """scenario of the final held-out evaluation (selection validates on VALIDATION_SCENARIO)"""
+    """scenario of the final held-out evaluation (selection validates on the training scenario)"""
     eval_episodes: int = 16
     """episodes per evaluation (validation seeds 10000.. in training, seeds 20000.. at the end)"""
     eval_freq: int = 100_000

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hfv_gym.observation import N_OBS, OBSERVATION_LABELS
+from hfv_gym.observation import OBSERVATION_LABELS
 
 
 class LearnedPolicy:
@@ -12,16 +12,27 @@ class LearnedPolicy:
 
     ``normalizer`` is the unpickled ``VecNormalize`` of the run (its ``venv`` is not needed) or
     None. Same ``predict(observation, state, episode_start, deterministic)`` as every policy.
+    ``observation_version`` is the environment version it observes (HFV-v0: 17 entries, HFV-v1:
+    18): an observation of the other width is refused, naming both.
     """
 
-    def __init__(self, model, normalizer=None, label: str | None = None):
+    def __init__(self, model, normalizer=None, label: str | None = None,
+                 observation_version: int = 1):  # fmt: skip
         self.model = model
         self.normalizer = normalizer
         self.label = label or type(model).__name__
+        self.observation_version = observation_version
+        self.width = int(model.observation_space.shape[0])
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore"):  # an overflow becomes inf, refused just below
             obs = np.asarray(observation, dtype=np.float32)
+        if obs.shape[-1:] != (self.width,):
+            raise ValueError(
+                f"{self.label} observes HFV-v{self.observation_version} ({self.width} entries); "
+                f"got an observation of shape {obs.shape}: run it on an environment made with "
+                f"observation_version={self.observation_version}"
+            )
         self._check_finite(observation, obs)
         if self.normalizer is None or not self.normalizer.norm_obs:
             return obs
@@ -44,7 +55,7 @@ class LearnedPolicy:
         entry = index[-1] if index else None
         name = (
             f" ({OBSERVATION_LABELS[entry]})"
-            if entry is not None and obs.shape[-1] == N_OBS
+            if entry is not None
             else ""
         )
         value = np.asarray(observation)[index]

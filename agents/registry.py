@@ -14,7 +14,22 @@ from __future__ import annotations
 import pickle
 from pathlib import Path
 
-from hfv_gym.observation import N_OBS, OBSERVATION_LABELS
+from hfv_gym.observation import OBSERVATION_LABELS, OBSERVATION_V0_LABELS
+
+#: What each observation version observes (HFV-v0: 17 entries; HFV-v1: 18).
+OBSERVATION_VERSIONS = {0: OBSERVATION_V0_LABELS, 1: OBSERVATION_LABELS}
+
+
+def observation_version(labels, label: str) -> int:
+    """The observation version whose labels are ``labels``; ValueError naming the agent."""
+    for version, known in OBSERVATION_VERSIONS.items():
+        if list(labels) == list(known):
+            return version
+    raise ValueError(
+        f"agent {label!r} was made for another observation space (labels {list(labels)}); "
+        f"this hfv_gym observes HFV-v1 {list(OBSERVATION_LABELS)} or HFV-v0 (its first "
+        f"{len(OBSERVATION_V0_LABELS)})"
+    )
 
 TRAINED_DIR = Path(__file__).parent / "trained"
 
@@ -55,6 +70,18 @@ def load_agent(name_or_path: str | Path, label: str | None = None):
     )
 
 
+def agent_observation_version(name_or_path: str | Path) -> int:
+    """The observation version a shipped agent observes, from its metadata (no model loaded)."""
+    import json
+
+    folder = _agent_folder(name_or_path)
+    try:
+        labels = json.loads((folder / "metadata.json").read_text())["observation_labels"]
+    except (OSError, ValueError, KeyError) as err:
+        raise ValueError(f"{folder / 'metadata.json'}: no readable observation_labels ({err})")
+    return observation_version(labels, str(name_or_path))
+
+
 def load_run_policy(run_dir: Path, which: str, config):
     """The ``best`` or ``final`` model of a run directory as a policy (FileNotFoundError)."""
     run_dir = Path(run_dir)
@@ -71,7 +98,8 @@ def load_run_policy(run_dir: Path, which: str, config):
         "algo": config.algo,
         "residual": config.residual,
         "residual_scale": config.residual_scale,
-        "observation_labels": list(OBSERVATION_LABELS),
+        "observation_labels": None,  # the model's own, below
+        "scenario": config.scenario,
     }
     return _policy(
         model, normalizer if normalizer.exists() else None, metadata, f"{config.name}:{which}"
@@ -94,12 +122,6 @@ def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, labe
     from agents.algos import algo_class
 
     algo = metadata.get("algo")
-    labels = metadata.get("observation_labels")
-    if labels is not None and list(labels) != list(OBSERVATION_LABELS):
-        raise ValueError(
-            f"agent {label!r} was made for another observation space (labels {labels}); "
-            f"this hfv_gym observes {list(OBSERVATION_LABELS)}"
-        )
     try:
         cls = algo_class(algo)
     except ValueError as e:
@@ -114,10 +136,15 @@ def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, labe
         raise ValueError(
             f"{model_path} is not a readable stable-baselines3 {algo} model: {e}"
         ) from e
-    if tuple(model.observation_space.shape) != (N_OBS,):
+    labels = metadata.get("observation_labels")
+    if labels is None:  # a run's model: its own width says which version it observes
+        labels = OBSERVATION_LABELS[: model.observation_space.shape[0]]
+    version = observation_version(labels, label)
+    width = len(OBSERVATION_VERSIONS[version])
+    if tuple(model.observation_space.shape) != (width,):
         raise ValueError(
             f"agent {label!r} was made for another observation space: shape "
-            f"{model.observation_space.shape}, this hfv_gym observes ({N_OBS},)"
+            f"{model.observation_space.shape}, its metadata says HFV-v{version} ({width},)"
         )
     normalizer = None
     if normalizer_path is not None:
@@ -126,30 +153,34 @@ def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, labe
                 normalizer = pickle.load(f)
         except Exception as e:
             raise ValueError(f"{normalizer_path} is not a readable VecNormalize file: {e}") from e
-        if tuple(normalizer.observation_space.shape) != (N_OBS,):
+        if tuple(normalizer.observation_space.shape) != (width,):
             raise ValueError(
                 f"{normalizer_path} normalizes another observation space: shape "
                 f"{normalizer.observation_space.shape}"
             )
-    return make_policy(
-        model, normalizer, metadata.get("residual"), metadata.get("residual_scale"), label
-    )
+    scenario = metadata.get("scenario") or (metadata.get("config") or {}).get("scenario", "train")
+    return make_policy(model, normalizer, metadata.get("residual"),
+                       metadata.get("residual_scale"), label, version, scenario)  # fmt: skip
 
 
-def make_policy(model, normalizer, residual: str | None, residual_scale: float | None, label: str):
-    """A model and its normalization as a deployable policy; inside a residual if ``residual``."""
+def make_policy(model, normalizer, residual: str | None, residual_scale: float | None, label: str,
+                version: int = 1, scenario: str = "train"):  # fmt: skip
+    """A model and its normalization as a deployable policy of observation ``version``; inside
+    a residual if ``residual``, its controller built on ``scenario``'s design model (the
+    training scenario's, as in training)."""
     from agents.policy import LearnedPolicy
     from agents.residual import ResidualPolicy, make_controller
 
-    policy = LearnedPolicy(model, normalizer, label=label)
+    policy = LearnedPolicy(model, normalizer, label=label, observation_version=version)
     if not residual:
         return policy
-    controller = make_controller(residual, design_model())
+    controller = make_controller(residual, design_model(scenario, version))
     return ResidualPolicy(policy, controller, scale=float(residual_scale), label=label)
 
 
-def design_model():
+def design_model(scenario: str = "train", version: int = 1):
     """The nominal design model classical controllers are built on (as in training)."""
     from hfv_gym.vector_env import HFVVectorEnv
 
-    return HFVVectorEnv(num_envs=1, scenario="train").design_model()
+    env = HFVVectorEnv(num_envs=1, scenario=scenario, observation_version=version)
+    return env.design_model()

@@ -84,6 +84,8 @@ class ResidualPolicy:
         self.controller = controller
         self.scale = float(scale)
         self.label = label or f"residual({getattr(controller, 'label', type(controller).__name__)})"
+        #: The environment version the learned part observes (HFV-v1 for a plain model).
+        self.observation_version = getattr(model, "observation_version", 1)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(observation, dtype=np.float32)

@@ -43,7 +43,6 @@ from agents.checkpoints import (
 from agents.config import (
     FINAL_EVAL_SEED,
     TRAIN_SEED_BASE,
-    VALIDATION_SCENARIO,
     TrainConfig,
     validation_seeds,
 )
@@ -82,7 +81,7 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
     val_seeds = validation_seeds(config.eval_episodes)
     eval_env = make_env(
         len(val_seeds),
-        VALIDATION_SCENARIO,
+        config.scenario,  # validation: the training distribution, on seeds of its own
         normalize=hp.normalize,
         eval_seeds=val_seeds.start,
         **env_args,
@@ -128,7 +127,7 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
         callbacks.append(
             ValidationEval(
                 eval_env,
-                scenario=VALIDATION_SCENARIO,
+                scenario=config.scenario,
                 seeds=val_seeds,
                 make_policy=lambda model, normalizer: make_policy(
                     model, normalizer, config.residual, config.residual_scale, config.name
@@ -217,10 +216,10 @@ def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
         "hyperparams_file": os.path.relpath(hp.source),
         "hyperparams": hp.raw,
         "normalize": hp.normalize,
-        "observation_labels": list(OBSERVATION_LABELS),
+        "observation_labels": list(OBSERVATION_LABELS[: model.observation_space.shape[0]]),
         "observation_shape": list(model.observation_space.shape),
         "train_seeds": f"{TRAIN_SEED_BASE + 1000 * config.seed} + i",
-        "validation": {"scenario": VALIDATION_SCENARIO, "seeds": [validation[0], validation[-1]]},
+        "validation": {"scenario": config.scenario, "seeds": [validation[0], validation[-1]]},
         "final_evaluation": final_eval,
         "versions": _versions(),
     }

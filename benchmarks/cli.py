@@ -161,7 +161,7 @@ def cmd_run(args) -> int:
                     if s.sweep == name
                 ],
             }
-            for name, (label, unit, _) in SWEEPS.items()
+            for name, (label, unit, *_) in SWEEPS.items()
             if any(s.sweep == name for s in suite.scenarios)
         ],
         "versions": versions(),

@@ -62,6 +62,25 @@ def check_names(names) -> list[str]:
     return names
 
 
+def observation_version(name: str) -> int:
+    """The environment version policy ``name`` observes: a classical controller reads HFV-v1's
+    observation (it decodes by name), an agent the version it was trained on."""
+    if name in classical_names():
+        return 1
+    agents = _agents_module()
+    if agents is not None and (name in agent_names() or os.path.exists(name)):
+        from agents.registry import agent_observation_version
+
+        return agent_observation_version(name)
+    return 1
+
+
+def runs_on(name: str, scenario) -> bool:
+    """Whether policy ``name`` can run on ``scenario``: an agent trained on HFV-v0 (no
+    deflection sensor) does not run on a task with a servo or a measurement delay."""
+    return observation_version(name) >= 1 or not (scenario.actuated or scenario.max_delay > 0)
+
+
 def make_policy(name: str, design_model: DesignModel):
     """The policy called ``name`` (controller name, agent name, or a saved agent's path)."""
     if name in classical_names():

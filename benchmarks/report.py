@@ -20,6 +20,8 @@ from hfv_gym.metrics import DEG, HIGHER_IS_BETTER
 from hfv_gym.stats import paired_difference, summarize
 
 HEADLINE_SCENARIO = "pitch-hybrid"
+#: The headline's second table: the same flight with the realistic servo and a step of delay.
+ACTUATED_SCENARIO = "pitch-actuated"
 
 #: Table 4 of the paper (IV-B, the conditions of paper-hybrid). None: "—" in the paper.
 PAPER_TABLE4 = {
@@ -230,6 +232,54 @@ def headline_table(
             f"{fmt(os_['median'])} | {fmt(s2['median'])} | {fmt(s5['median'])} | "
             f"{loc['mean']:.0%} | {diff} | {p_imp} | {win} |"
         )
+    return "\n".join(lines)
+
+
+def actuator_effect(summary: pd.DataFrame, ideal: str = HEADLINE_SCENARIO,
+                    actuated: str = ACTUATED_SCENARIO) -> str:  # fmt: skip
+    """What the servo does to the ranking: each policy's rank, median theta IAE and loss rate
+    on ``ideal`` and ``actuated``, then the sentences the numbers say."""
+
+    def by_policy(scenario, channel, metric, column):
+        s = summary[(summary.scenario == scenario) & (summary.channel == channel)
+                    & (summary.metric == metric)]  # fmt: skip
+        return dict(zip(s.policy, s[column]))
+
+    iae = {sc: by_policy(sc, "theta", "iae", "median") for sc in (ideal, actuated)}
+    lost = {sc: by_policy(sc, "episode", "loss_of_control", "mean") for sc in (ideal, actuated)}
+    both = [p for p in policy_order(summary, actuated) if p in iae[ideal] and p in iae[actuated]]
+    if not both:
+        return ""
+    rank = {sc: {p: i + 1 for i, p in enumerate(sorted(both, key=lambda p: (
+        lost[sc].get(p, 0.0), iae[sc][p])))} for sc in (ideal, actuated)}  # fmt: skip
+    lines = [
+        f"**What the servo does to the ranking** ({ideal} -> {actuated}; ranked by loss of "
+        "control, then median theta IAE)",
+        "",
+        f"| policy | rank {ideal} | rank {actuated} | theta IAE {ideal} | theta IAE {actuated} "
+        f"| loss {ideal} | loss {actuated} |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for p in sorted(both, key=lambda p: rank[actuated][p]):
+        lines.append(
+            f"| {p} | {rank[ideal][p]} | {rank[actuated][p]} | {fmt(iae[ideal][p])} | "
+            f"{fmt(iae[actuated][p])} | {lost[ideal].get(p, 0.0):.0%} | "
+            f"{lost[actuated].get(p, 0.0):.0%} |"
+        )
+    losing = [p for p in both if lost[actuated].get(p, 0.0) > 0]
+    moved = [p for p in both if rank[ideal][p] != rank[actuated][p]]
+    best_ideal = min(both, key=lambda p: rank[ideal][p])
+    best_actuated = min(both, key=lambda p: rank[actuated][p])
+    lines += ["", (
+        f"The best on {ideal} is `{best_ideal}`, on {actuated} `{best_actuated}`. "
+        f"{len(moved)} of {len(both)} policies change rank; {len(losing)} lose control in some "
+        f"episode of {actuated}" + (f" ({', '.join(f'`{p}`' for p in losing)})." if losing
+                                    else ".")
+    )]  # fmt: skip
+    only_ideal = sorted(set(iae[ideal]) - set(iae[actuated]))
+    if only_ideal:
+        lines += ["", f"Not run on {actuated}: {', '.join(f'`{p}`' for p in only_ideal)} (trained "
+                      "on HFV-v0, whose observation has no deflection sensor)."]  # fmt: skip
     return "\n".join(lines)
 
 
@@ -499,6 +549,10 @@ def report_markdown(df, summary, paired, meta, figures_made: dict[str, str]) -> 
         "## Headline",
         "",
         headline_table(summary, paired),
+        "",
+        headline_table(summary, paired, ACTUATED_SCENARIO),
+        "",
+        actuator_effect(summary),
         "",
         scenario_lines(summary),
         "",

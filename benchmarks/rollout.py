@@ -98,8 +98,9 @@ def rollout_batch(
     jobs = [(get_scenario(sc), _seeds(seeds)) for sc, seeds in jobs]
     if not jobs:
         raise ValueError("rollout_batch needs at least one (scenario, seeds) job")
+    kwargs = {"observation_version": getattr(policy, "observation_version", 1), **(env_kwargs or {})}
     venvs = [HFVVectorEnv(num_envs=len(seeds), scenario=sc, max_episode_steps=max_steps,
-                          **(env_kwargs or {})) for sc, seeds in jobs]  # fmt: skip
+                          **kwargs) for sc, seeds in jobs]  # fmt: skip
     sizes = [len(seeds) for _, seeds in jobs]
     bounds = np.cumsum([0] + sizes)
     slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.metrics import trajectory_rows
-from benchmarks.policies import make_policy
+from benchmarks.policies import make_policy, runs_on
 from benchmarks.rollout import rollout_batch
 from benchmarks.suite import Suite
 from hfv_gym.core import DesignModel, design_model, make_config
@@ -125,9 +125,10 @@ def make_units(suite: Suite, policies: Iterable[str]) -> list[Unit]:
     """The suite's work for ``policies`` in a fixed order: per policy and seed chunk, the
     scenarios in groups of ``suite.scenarios_per_unit``. Scenarios that duplicate another
     (``same_as``) are not run again."""
-    records = [r for r in suite.scenarios if r.same_as is None]
+    every = [r for r in suite.scenarios if r.same_as is None]
     units = []
     for policy in policies:
+        records = [r for r in every if runs_on(policy, r.scenario)]  # HFV-v0 agents: ideal only
         for g in range(0, len(records), suite.scenarios_per_unit):
             group = records[g : g + suite.scenarios_per_unit]
             n_chunks = max(math.ceil(len(r.seeds) / suite.chunk_size) for r in group)

@@ -8,14 +8,22 @@ variant of one) and the seeds every policy meets on it. Two suites:
   controller and every shipped agent (``hfv-bench run --quick``).
 
 Both hold the paper's scenarios (``paper-nominal``, ``paper-hybrid``), the feasible pitch tasks
-(``pitch-nominal``, ``pitch-hybrid``), robustness sweeps on ``pitch-hybrid`` and the held-out set
-(``heldout``, on seeds of its own). The sweeps change one condition of ``pitch-hybrid`` at a time:
+(``pitch-nominal``, ``pitch-hybrid``), the actuated task (``pitch-actuated``: the realistic servo
+and a step of delay), robustness sweeps and the held-out sets (``heldout``,
+``heldout-actuated``, on seeds of their own). The sweeps change one condition at a time, of
+``pitch-hybrid``:
 
 - ``inertia``: a fixed relative inertia offset (``inertia_offset``, with ``inertia_spread = 0``),
   -40 % to +40 %;
 - ``disturbance``: the eq-82 amplitude from 0 to 3 x 0.07;
 - ``noise``: the sensor-noise standard deviation from 0 through the paper's 1e-4 level to 1e-2,
-  past the level where rankings change.
+  past the level where rankings change;
+
+and of ``pitch-actuated`` (the actuator envelope; the design model keeps the nominal servo):
+
+- ``servo_frequency``: the servo's natural frequency, 15-60 rad/s;
+- ``servo_rate``: its rate limit, 20-120 deg/s;
+- ``delay``: the measurement delay, 0-3 steps.
 """
 
 from __future__ import annotations
@@ -27,25 +35,52 @@ from dataclasses import dataclass
 from hfv_gym.scenarios import SCENARIOS, Range, Scenario
 
 BASE_SCENARIOS = ("paper-nominal", "paper-hybrid", "pitch-nominal", "pitch-hybrid")
+#: The tasks of the elevator servo and its sensors (hfv_gym.actuator): the actuated table.
+ACTUATED_SCENARIOS = ("pitch-actuated",)
+HELDOUT_SCENARIOS = ("heldout", "heldout-actuated")
 SWEEP_BASE = "pitch-hybrid"
+ACTUATED_SWEEP_BASE = "pitch-actuated"
 HELDOUT_SEED_BASE = 1_000_000  # held-out episodes never share a seed with the others
 
-#: sweep name -> (label of the swept value, unit, function (Scenario, value) -> Scenario)
+#: sweep name -> (label of the swept value, unit, function (Scenario, value) -> Scenario, base).
+#: The servo's sweeps draw the plant's servo while the scenario's nominal one (the design
+#: model's) stays: an envelope of one design.
 SWEEPS = {
     "inertia": (
         "inertia offset",
         "1",
         lambda s, v: dataclasses.replace(s, inertia_offset=v, inertia_spread=0.0),
+        SWEEP_BASE,
     ),
     "disturbance": (
         "disturbance amplitude",
         "rad/s",
         lambda s, v: dataclasses.replace(s, disturbance_amplitude=Range.fixed(v)),
+        SWEEP_BASE,
     ),
     "noise": (
         "sensor noise std",
         "SI",
         lambda s, v: dataclasses.replace(s, sensor_noise=Range.fixed(v)),
+        SWEEP_BASE,
+    ),
+    "servo_frequency": (
+        "servo natural frequency",
+        "rad/s",
+        lambda s, v: dataclasses.replace(s, actuator_frequency=Range.fixed(v)),
+        ACTUATED_SWEEP_BASE,
+    ),
+    "servo_rate": (
+        "servo rate limit",
+        "deg/s",
+        lambda s, v: dataclasses.replace(s, actuator_rate_limit_deg=Range.fixed(v)),
+        ACTUATED_SWEEP_BASE,
+    ),
+    "delay": (
+        "measurement delay",
+        "steps",
+        lambda s, v: dataclasses.replace(s, sensor_delay_range=(int(v), int(v))),
+        ACTUATED_SWEEP_BASE,
     ),
 }
 
@@ -105,15 +140,17 @@ class Suite:
 
 
 def sweep_scenario(sweep: str, value: float, seeds: tuple[int, ...]) -> SuiteScenario:
-    """``pitch-hybrid`` with one condition set to ``value``; ``same_as`` it if nothing changed."""
+    """The sweep's base scenario with one condition set to ``value``; ``same_as`` it if nothing
+    changed."""
     if sweep not in SWEEPS:
         raise ValueError(f"unknown sweep {sweep!r}; valid sweeps: {sorted(SWEEPS)}")
-    base = SCENARIOS[SWEEP_BASE]
-    key = f"{SWEEP_BASE}/{sweep}={value:g}"
-    changed = SWEEPS[sweep][2](base, value)
-    same_as = SWEEP_BASE if changed == base else None
+    label, _, change, base_name = SWEEPS[sweep]
+    base = SCENARIOS[base_name]
+    key = f"{base_name}/{sweep}={value:g}"
+    changed = change(base, value)
+    same_as = base_name if changed == base else None
     scenario = dataclasses.replace(
-        changed, name=key, description=f"{SWEEP_BASE} with {SWEEPS[sweep][0]} = {value:g}"
+        changed, name=key, description=f"{base_name} with {label} = {value:g}"
     )
     return SuiteScenario(key, scenario, seeds, sweep, float(value), same_as=same_as)
 
@@ -126,11 +163,12 @@ def make_suite(
     scenarios_per_unit: int,
 ) -> Suite:
     seeds = tuple(range(n_seeds))
-    records = [SuiteScenario(k, SCENARIOS[k], seeds, trace=True) for k in BASE_SCENARIOS]
+    records = [SuiteScenario(k, SCENARIOS[k], seeds, trace=True)
+               for k in BASE_SCENARIOS + ACTUATED_SCENARIOS]  # fmt: skip
     for sweep, values in sweep_values.items():
         records += [sweep_scenario(sweep, v, seeds) for v in values]
     heldout = tuple(HELDOUT_SEED_BASE + s for s in seeds)
-    records.append(SuiteScenario("heldout", SCENARIOS["heldout"], heldout, trace=True))
+    records += [SuiteScenario(k, SCENARIOS[k], heldout, trace=True) for k in HELDOUT_SCENARIOS]
     return Suite(name, tuple(records), chunk_size, scenarios_per_unit)
 
 
@@ -142,6 +180,9 @@ SUITES: dict[str, Suite] = {
             "inertia": (-0.4, -0.2, 0.0, 0.2, 0.4),
             "disturbance": (0.0, 0.07, 0.21),
             "noise": (0.0, 1e-4, 1e-3, 3e-3),
+            "servo_frequency": (15.0, 30.0, 60.0),
+            "servo_rate": (20.0, 60.0, 120.0),
+            "delay": (0, 1, 3),
         },
         chunk_size=8,
         scenarios_per_unit=100,  # all in one lockstep batch per policy
@@ -153,6 +194,9 @@ SUITES: dict[str, Suite] = {
             "inertia": (-0.4, -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3, 0.4),
             "disturbance": (0.0, 0.035, 0.07, 0.105, 0.14, 0.175, 0.21),
             "noise": (0.0, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2),
+            "servo_frequency": (15.0, 20.0, 30.0, 45.0, 60.0),
+            "servo_rate": (20.0, 30.0, 45.0, 60.0, 90.0, 120.0),
+            "delay": (0, 1, 2, 3),
         },
         chunk_size=25,
         scenarios_per_unit=8,

@@ -227,21 +227,15 @@ def design_model(config: EnvConfig) -> DesignModel:
     )
 
 
-def with_nominal_servo(config: EnvConfig, draws: DrawBatch) -> DrawBatch:
-    """``draws`` with each actuator field left unset (NaN, from ``EpisodeDraw`` fields left
-    ``None``) set to the environment's nominal servo and delay."""
+def nominal_servo(config: EnvConfig) -> dict[str, float]:
+    """The environment's nominal servo and delay as the draw fields an ``EpisodeDraw`` may
+    leave ``None`` (:meth:`DrawBatch.from_draws`)."""
     servo = config.actuator
-    nominal = {
+    return {
         "actuator_frequency": math.inf if servo.ideal else servo.natural_frequency,
         "actuator_rate_limit": math.inf if servo.rate_limit is None else servo.rate_limit,
         "sensor_delay": float(config.scenario.sensor_delay_steps),
     }
-    changes = {}
-    for name, value in nominal.items():
-        column = getattr(draws, name)
-        if np.isnan(column).any():
-            changes[name] = np.where(np.isnan(column), value, column)
-    return dataclasses.replace(draws, **changes) if changes else draws
 
 
 def validate_draws(config: EnvConfig, draws: DrawBatch) -> None:

@@ -327,10 +327,11 @@ class DrawBatch:
         )
 
     @classmethod
-    def from_draws(cls, draws: list[EpisodeDraw], max_commands: int | None = None) -> DrawBatch:
+    def from_draws(cls, draws: list[EpisodeDraw], max_commands: int | None = None,
+                   nominal: dict | None = None) -> DrawBatch:  # fmt: skip
         """Stack records into a batch (commands padded to ``max_commands`` slots). An actuator
-        field left ``None`` becomes NaN here, which :func:`hfv_gym.core.with_nominal_servo`
-        replaces by the environment's own."""
+        field left ``None`` takes ``nominal[field]`` (the environment's servo and delay,
+        :func:`hfv_gym.core.nominal_servo`); without ``nominal`` it is refused."""
         M = max_commands or max(1, max(len(d.command_times) for d in draws))
         times = np.full((len(draws), M), math.inf)
         values = np.zeros((len(draws), M, 3))
@@ -351,14 +352,20 @@ class DrawBatch:
             command_values=values,
             sensor_noise=np.array([d.sensor_noise for d in draws], dtype=float),
             x0=np.array([d.x0 for d in draws], dtype=float),
-            actuator_frequency=_or_nan([d.actuator_frequency for d in draws]),
-            actuator_rate_limit=_or_nan([d.actuator_rate_limit for d in draws]),
-            sensor_delay=_or_nan([d.sensor_delay for d in draws]),
+            **{name: _or_nominal(name, [getattr(d, name) for d in draws], nominal)
+               for name in ("actuator_frequency", "actuator_rate_limit", "sensor_delay")},
         )
 
 
-def _or_nan(values: list) -> np.ndarray:
-    return np.array([math.nan if v is None else v for v in values], dtype=float)
+def _or_nominal(name: str, values: list, nominal: dict | None) -> np.ndarray:
+    if any(v is None for v in values):
+        if nominal is None:
+            raise ValueError(f"EpisodeDraw.{name} is None and no nominal value was given")
+        values = [nominal[name] if v is None else v for v in values]
+    try:
+        return np.array(values, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"EpisodeDraw.{name} must be numbers, got {values!r}") from err
 
 
 PAPER_REFERENCE = (4.0 * DEG, 0.0, 3.27 * DEG)  # alpha_c, q_c, theta_c of section IV, rad

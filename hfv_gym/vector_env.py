@@ -28,7 +28,7 @@ from hfv_gym.core import (
     make_config,
     validate_draws,
     validate_seed,
-    with_nominal_servo,
+    nominal_servo,
 )
 from hfv_gym.episodes import SERVO_SUBSTEPS, EpisodeTable, hot_rows
 from hfv_gym.integration import MORPH_SETTLED, morph_step
@@ -299,8 +299,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
                 raise ValueError(
                     f"options['draws'] must be a DrawBatch or a list of EpisodeDraw, got {forced!r}"
                 )
-            forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands)
-        forced = with_nominal_servo(self.config, forced)
+            forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands,
+                                      nominal_servo(self.config))  # fmt: skip
         if len(forced) != self.num_envs or forced.command_times.shape[1] != self._table.M:
             raise ValueError(
                 f"options['draws'] must have num_envs = {self.num_envs} entries of "

@@ -16,7 +16,7 @@ from hfv_gym.core import (
     initial_plant_states,
     make_config,
     validate_draws,
-    with_nominal_servo,
+    nominal_servo,
 )
 from hfv_gym.integration import MORPH_SETTLED, morph_step
 from hfv_gym.observation import OBS_BOUND, RAD_TO_DEG
@@ -108,8 +108,8 @@ class OracleEnv(gym.Env):
         forced = (options or {}).get("draw")
         scenario = self.config.scenario
         if forced is not None:
-            draws = with_nominal_servo(self.config, DrawBatch.from_draws([forced],
-                                                                         scenario.max_commands))
+            draws = DrawBatch.from_draws([forced], scenario.max_commands,
+                                         nominal_servo(self.config))
         else:
             draws = scenario.sample_batch(
                 uniforms([self._key], [self._episode], scenario.n_uniforms), self.config.params
