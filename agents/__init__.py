@@ -1,4 +1,4 @@
-"""Learned controllers: stable-baselines3 agents trained on HFV-v0, shipped and loadable by name.
+"""Learned controllers: stable-baselines3 agents trained on HFV-v1, shipped and loadable by name.
 
 >>> import agents
 >>> isinstance(agents.list_agents(), list)

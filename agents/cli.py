@@ -37,7 +37,7 @@ def train_parser() -> argparse.ArgumentParser:
     """One option per field of TrainConfig, its docstring as help."""
     parser = argparse.ArgumentParser(
         prog="hfv-train",
-        description="Train a stable-baselines3 agent on HFV-v0 (resumes its run directory). "
+        description="Train a stable-baselines3 agent on HFV-v1 (resumes its run directory). "
         f"Subcommands: {', '.join(SUBCOMMANDS)}.",
     )
     helps = TrainConfig.fields_help()

@@ -1,11 +1,11 @@
-"""Classical controllers of ``hfv_gym/HFV-v0`` as stable-baselines3-style policies.
+"""Classical controllers of ``hfv_gym/HFV-v1`` as stable-baselines3-style policies.
 
 Every controller implements ``predict(observation, state=None, episode_start=None,
 deterministic=True) -> (action, state)`` (:mod:`baselines.policy`) and is built from the
 environment's nominal design model and its own gains (:mod:`baselines.gains`)::
 
     import gymnasium as gym, hfv_gym, baselines
-    env = gym.make("hfv_gym/HFV-v0", scenario="pitch-hybrid")
+    env = gym.make("hfv_gym/HFV-v1", scenario="pitch-hybrid")
     controller = baselines.make_controller("repaired-hybrid-ndi", env.unwrapped.design_model())
     obs, info = env.reset(seed=0)
     action, state = controller.predict(obs)

@@ -177,6 +177,44 @@ def env_figures(
     return records
 
 
+def actuated_figures(repeats: int = 5, quick: bool = False) -> list[Record]:
+    """The step with the elevator servo (``pitch-actuated``) beside the ideal one (``pitch-hybrid``,
+    the same flight), timed in alternating rounds of one run: single and vector. Random actions
+    are the servo's worst case (its mode changes in most steps, which are then taken in pieces);
+    a stabilising feedback is the flying case."""
+    warnings.filterwarnings("ignore", module="gymnasium")
+    ideal, actuated = "pitch-hybrid", "pitch-actuated"
+    n_single = 5_000 if quick else 20_000
+    single = {sc: min(_single_step_us(lambda sc=sc: gym.make(hfv_gym.ENV_ID, scenario=sc),
+                                      n_single) for _ in range(repeats))
+              for sc in (ideal, actuated)}  # fmt: skip
+    records = [
+        record(f"env.step via gymnasium.make ({actuated})", "us/step", single[actuated],
+               f"the same, ideal elevator ({ideal})", single[ideal], "<= 1.5"),
+    ]  # fmt: skip
+
+    def make(sc, n):
+        return lambda: gym.make_vec(hfv_gym.ENV_ID, num_envs=n, scenario=sc,
+                                    vectorization_mode="vector_entry_point")  # fmt: skip
+
+    for n in (1024, 8192):
+        steps = max(100 if quick else 300, (50_000 if quick else 400_000) // n)
+        for label, measure, args in (
+            ("random actions", _vector_steps_per_second, ()),
+            ("stabilising feedback", _vector_flying_steps_per_second, (_hfv_pole_placement(),)),
+        ):
+            rate = {ideal: 0.0, actuated: 0.0}
+            for _ in range(repeats):
+                for sc in rate:
+                    rate[sc] = max(rate[sc], measure(make(sc, n), *args, steps))
+            records.append(
+                record(f"vector env [default], {label}, N = {n} ({actuated})", "ns/env-step",
+                       1e9 / rate[actuated], f"the same, ideal elevator ({ideal})",
+                       1e9 / rate[ideal], "<= 1.5"),
+            )  # fmt: skip
+    return records
+
+
 def format_table(records: list[Record]) -> str:
     lines = [f"{'figure':58s} {'ours':>12s} {'anchor':>12s} {'ratio':>7s}  goal   anchor name"]
     for r in records:

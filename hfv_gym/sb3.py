@@ -25,7 +25,7 @@ SHARED_QUERIES = ("design_model",)
 
 
 class HFVSB3VecEnv(VecEnv):
-    """``HFV-v0`` batched for stable-baselines3: ``HFVSB3VecEnv(num_envs=8, scenario="train")``.
+    """``HFV-v1`` batched for stable-baselines3: ``HFVSB3VecEnv(num_envs=8, scenario="train")``.
 
     Keyword arguments go to :class:`~hfv_gym.vector_env.HFVVectorEnv`. ``info_keys`` picks the
     hidden-truth entries copied into each info dict (default :data:`INFO_KEYS`; ``()`` is fastest).

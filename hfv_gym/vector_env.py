@@ -1,6 +1,6 @@
-"""A native batched ``gymnasium.vector.VectorEnv`` of ``HFV-v0``: a thin shell over the step.
+"""A native batched ``gymnasium.vector.VectorEnv`` of ``HFV-v1``: a thin shell over the step.
 
-Reached by ``gymnasium.make_vec("hfv_gym/HFV-v0", num_envs=N, vectorization_mode=
+Reached by ``gymnasium.make_vec("hfv_gym/HFV-v1", num_envs=N, vectorization_mode=
 "vector_entry_point")``. Every step of every sub-environment is one pass of the compiled step
 (:func:`hfv_gym.step.advance_envs`), and :class:`hfv_gym.env.HFVEnv` is this environment at
 ``N = 1``. Sub-environment ``i`` reset with seed ``s + i`` follows the same trajectory as

@@ -41,7 +41,7 @@ def small_hyperparams(tmp_path, algo: str, **changes) -> str:
     """A copy of the zoo file of ``algo`` with ``changes``, for runs of a few hundred steps."""
     with open(ZOO_DIR / f"{algo}.yml") as f:
         content = yaml.safe_load(f)
-    content["hfv_gym/HFV-v0"].update(changes)
+    content["hfv_gym/HFV-v1"].update(changes)
     path = tmp_path / f"{algo}_small.yml"
     with open(path, "w") as f:
         yaml.safe_dump(content, f)

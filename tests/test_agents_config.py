@@ -27,18 +27,18 @@ def test_bad_hyperparameter_files(tmp_path):
     other = tmp_path / "other.yml"
     other.write_text("Pendulum-v1:\n  n_envs: 1\n")
     with pytest.raises(
-        ValueError, match=r"no entry for 'hfv_gym/HFV-v0'; its keys: \['Pendulum-v1'\]"
+        ValueError, match=r"no entry for 'hfv_gym/HFV-v1'; its keys: \['Pendulum-v1'\]"
     ):
         load_hyperparams(other)
     bad = tmp_path / "bad.yml"
-    bad.write_text("hfv_gym/HFV-v0:\n  n_timesteps: 1000\n  learning_rate: cosine_3e-4\n")
+    bad.write_text("hfv_gym/HFV-v1:\n  n_timesteps: 1000\n  learning_rate: cosine_3e-4\n")
     with pytest.raises(ValueError, match="cosine_3e-4"):
         load_hyperparams(bad)
 
 
 def test_lin_schedule_decays_to_zero(tmp_path):
     path = tmp_path / "lin.yml"
-    path.write_text("hfv_gym/HFV-v0:\n  n_timesteps: 1000\n  learning_rate: lin_1e-3\n")
+    path.write_text("hfv_gym/HFV-v1:\n  n_timesteps: 1000\n  learning_rate: lin_1e-3\n")
     lr = load_hyperparams(path).algo_kwargs["learning_rate"]
     assert lr(1.0) == pytest.approx(1e-3) and lr(0.0) == 0.0
 

@@ -67,20 +67,20 @@ def test_every_zoo_file_gives_the_agents_the_hyperparameters_it_gave_before(name
 def test_rl_zoo3_strings_are_understood_and_bad_ones_named(tmp_path):
     path = tmp_path / "zoo.yml"
     path.write_text(
-        "hfv_gym/HFV-v0:\n  n_timesteps: 1000\n  learning_rate: lin_1e-3\n"
+        "hfv_gym/HFV-v1:\n  n_timesteps: 1000\n  learning_rate: lin_1e-3\n"
         "  train_freq: [4, step]\n  normalize: true\n"
     )
     hp = load_hyperparams(path)
     assert hp.algo_kwargs["learning_rate"](0.5) == pytest.approx(5e-4)
     assert hp.algo_kwargs["train_freq"] == (4, "step")
     assert vecnormalize_kwargs(hp.normalize)["norm_reward"] is True
-    path.write_text("hfv_gym/HFV-v0:\n  n_timesteps: 1000\n  env_wrapper: gymnasium.Wrapper\n")
+    path.write_text("hfv_gym/HFV-v1:\n  n_timesteps: 1000\n  env_wrapper: gymnasium.Wrapper\n")
     with pytest.raises(ValueError, match="env_wrapper"):
         load_hyperparams(path)
-    path.write_text("hfv_gym/HFV-v0:\n  n_envs: 2\n")
+    path.write_text("hfv_gym/HFV-v1:\n  n_envs: 2\n")
     with pytest.raises(ValueError, match="n_timesteps"):
         load_hyperparams(path)
-    path.write_text("hfv_gym/HFV-v0:\n  n_timesteps: 1000\n  noise_type: pink\n")
+    path.write_text("hfv_gym/HFV-v1:\n  n_timesteps: 1000\n  noise_type: pink\n")
     with pytest.raises(ValueError, match="noise_type must be 'normal' or 'ornstein-uhlenbeck'"):
         load_hyperparams(path)
 

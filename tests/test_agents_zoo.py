@@ -18,7 +18,7 @@ def test_rl_zoo3_trains_with_our_conf_file(tmp_path):
         "--algo",
         "ppo",
         "--env",
-        "hfv_gym/HFV-v0",
+        "hfv_gym/HFV-v1",
         "--gym-packages",
         "hfv_gym",
         "--conf-file",
@@ -42,6 +42,6 @@ def test_rl_zoo3_trains_with_our_conf_file(tmp_path):
     ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
-    run = tmp_path / "ppo" / "hfv_gym-HFV-v0_1"
-    assert (run / "hfv_gym-HFV-v0.zip").is_file()
-    assert (run / "hfv_gym-HFV-v0" / "vecnormalize.pkl").is_file()
+    run = tmp_path / "ppo" / "hfv_gym-HFV-v1_1"
+    assert (run / "hfv_gym-HFV-v1.zip").is_file()
+    assert (run / "hfv_gym-HFV-v1" / "vecnormalize.pkl").is_file()

@@ -105,7 +105,7 @@ def test_a_run_directory_with_other_settings_is_refused_before_anything_runs(tmp
     (job,) = tiny_jobs(tmp_path, seeds=(0,))
     job.run_dir.mkdir(parents=True)
     (job.run_dir / "sweep_hyperparams.yml").write_text(
-        yaml.safe_dump({"hfv_gym/HFV-v0": {**job.hyperparams, "n_epochs": 9}})
+        yaml.safe_dump({"hfv_gym/HFV-v1": {**job.hyperparams, "n_epochs": 9}})
     )
     with pytest.raises(ValueError, match="trained with other hyperparameters"):
         tiny_jobs(tmp_path, seeds=(0,))

@@ -1,6 +1,6 @@
-# rl-zoo3 hyperparameters for PPO on HFV-v0 (keyed by environment id, rl-zoo3's format).
+# rl-zoo3 hyperparameters for PPO on HFV-v1 (keyed by environment id, rl-zoo3's format).
 # Used by `hfv-train --algo ppo` and by `python -m rl_zoo3.train --algo ppo --conf-file agents/zoo/ppo.yml`.
-hfv_gym/HFV-v0:
+hfv_gym/HFV-v1:
   n_envs: 16
   n_timesteps: !!float 3e6
   policy: 'MlpPolicy'

@@ -1,6 +1,6 @@
-# rl-zoo3 hyperparameters for sb3-contrib's RecurrentPPO ("ppo_lstm" in rl-zoo3) on HFV-v0:
+# rl-zoo3 hyperparameters for sb3-contrib's RecurrentPPO ("ppo_lstm" in rl-zoo3) on HFV-v1:
 # the inertia and the disturbance are hidden, so memory may help.
-hfv_gym/HFV-v0:
+hfv_gym/HFV-v1:
   n_envs: 16
   n_timesteps: !!float 1e6
   policy: 'MlpLstmPolicy'

@@ -2,7 +2,7 @@
 # `hfv-train --algo ppo --residual repaired-hybrid-ndi --residual-scale 0.5`. Same format as ppo.yml.
 # The same PPO settings; tried: scale 0.2 and 0.5 with log_std_init -2 stayed at the NDI's IAE
 # (too little exploration to find a better transient), hence -1 here (docs/agents.md).
-hfv_gym/HFV-v0:
+hfv_gym/HFV-v1:
   n_envs: 16
   n_timesteps: !!float 2e6
   policy: 'MlpPolicy'

@@ -1,6 +1,6 @@
-# rl-zoo3 hyperparameters for SAC on HFV-v0. Off-policy training is gradient-bound on two cores:
+# rl-zoo3 hyperparameters for SAC on HFV-v1. Off-policy training is gradient-bound on two cores:
 # a small net and half a gradient step per environment step (train_freq 8, gradient_steps 4).
-hfv_gym/HFV-v0:
+hfv_gym/HFV-v1:
   n_envs: 1
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'

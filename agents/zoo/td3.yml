@@ -1,5 +1,5 @@
-# rl-zoo3 hyperparameters for TD3 on HFV-v0 (same budget reasoning as sac.yml).
-hfv_gym/HFV-v0:
+# rl-zoo3 hyperparameters for TD3 on HFV-v1 (same budget reasoning as sac.yml).
+hfv_gym/HFV-v1:
   n_envs: 1
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
