@@ -23,7 +23,8 @@ def evaluate(policy, scenario: str, seeds, env_kwargs: dict | None = None) -> di
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds must be a non-empty list of integers")
-    venv = HFVVectorEnv(num_envs=len(seeds), scenario=scenario, **(env_kwargs or {}))
+    kwargs = {"observation_version": getattr(policy, "observation_version", 1), **(env_kwargs or {})}
+    venv = HFVVectorEnv(num_envs=len(seeds), scenario=scenario, **kwargs)
     obs, info = venv.reset(seed=seeds)
     N = len(seeds)
     theta = [info["state"][:, THETA].copy()]

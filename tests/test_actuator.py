@@ -269,3 +269,21 @@ def test_the_morph_under_the_servo_ends_in_the_post_morph_maps():
         rows = hfv_gym.layouts.EPISODE.slice(field)
         np.testing.assert_array_equal(running[rows], fresh[rows])
     assert isinstance(env._table, EpisodeTable)
+
+
+def test_an_agent_of_hfv_v0_runs_on_v0_and_a_mismatch_is_refused_by_name():
+    from agents import load_agent
+    from agents.evaluate import evaluate
+    from benchmarks.policies import observation_version, runs_on
+
+    agent = load_agent("td3")  # shipped on HFV-v0 (17 entries)
+    assert agent.observation_version == 0 and observation_version("td3") == 0
+    assert runs_on("td3", SCENARIOS["pitch-hybrid"])
+    assert not runs_on("td3", SCENARIOS["pitch-actuated"])
+    assert runs_on("lqr-integral", SCENARIOS["pitch-actuated"])
+    v1 = HFVVectorEnv(num_envs=2, scenario="pitch-hybrid")
+    obs, _ = v1.reset(seed=0)
+    with pytest.raises(ValueError, match="td3 observes HFV-v0 \\(17 entries\\).*shape \\(2, 18\\)"):
+        agent.predict(obs)
+    result = evaluate(agent, "pitch-hybrid", [0])  # the evaluator makes the agent's version
+    assert result["n_episodes"] == 1
