@@ -22,12 +22,13 @@ class LearnedPolicy:
         self.normalizer = normalizer
         self.label = label or type(model).__name__
         self.observation_version = observation_version
-        self.width = int(model.observation_space.shape[0])
+        space = getattr(model, "observation_space", None)  # None: a stand-in without one
+        self.width = None if space is None else int(space.shape[0])
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore"):  # an overflow becomes inf, refused just below
             obs = np.asarray(observation, dtype=np.float32)
-        if obs.shape[-1:] != (self.width,):
+        if self.width is not None and obs.shape[-1:] != (self.width,):
             raise ValueError(
                 f"{self.label} observes HFV-v{self.observation_version} ({self.width} entries); "
                 f"got an observation of shape {obs.shape}: run it on an environment made with "

@@ -21,7 +21,7 @@ def test_make_vec_gives_the_native_vector_env():
     assert venv.unwrapped.max_episode_steps == 2000
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     obs, info = venv.reset(seed=0)
-    assert obs.shape == (3, 17) and obs.dtype == np.float32
+    assert obs.shape == (3, 18) and obs.dtype == np.float32
     assert info["state"].shape == (3, 3)
 
 
@@ -56,7 +56,7 @@ def test_sb3_vec_env_adapter_runs_ppo_collection():
     venv = VecMonitor(HFVSB3VecEnv(num_envs=2, scenario="paper-nominal"))
     venv.seed(4)
     obs = venv.reset()
-    assert obs.shape == (2, 17)
+    assert obs.shape == (2, 18)
     done_seen = False
     for _ in range(300):
         obs, reward, dones, infos = venv.step(np.ones((2, 1), dtype=np.float32))
