@@ -180,7 +180,7 @@ def test_local_sweep_retries_a_killed_job_resumes_it_and_never_reruns_finished_j
     from agents.registry import load_agent
 
     agent = load_agent(shipped / "ppo_train_s1")
-    assert agent.predict(np.zeros((1, 17), np.float32))[0].shape == (1, 1)
+    assert agent.predict(np.zeros((1, 18), np.float32))[0].shape == (1, 1)
     shipped_meta = json.loads((shipped / "ppo_train_s1" / "metadata.json").read_text())
     assert shipped_meta["shipped_model"] == "final" and shipped_meta["seed"] == 1
     assert sweep_main(argv + ["--seeds", "0-1,x"]) == 2
