@@ -197,6 +197,13 @@ def print_headline(out: Path, summary, paired) -> None:
     headline = report.HEADLINE_SCENARIO if report.HEADLINE_SCENARIO in ran else ran[0]
     print(report.headline_table(summary, paired, headline))
     print()
+    if report.ACTUATED_SCENARIO in ran and headline != report.ACTUATED_SCENARIO:
+        print(report.headline_table(summary, paired, report.ACTUATED_SCENARIO))
+        print()
+        effect = report.actuator_effect(summary, headline)
+        if effect:
+            print(effect)
+            print()
     print(report.scenario_lines(summary, headline))
 
 
