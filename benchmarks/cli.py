@@ -189,7 +189,7 @@ def cmd_run(args) -> int:
                     if s.sweep == name
                 ],
             }
-            for name, (label, unit, _) in SWEEPS.items()
+            for name, (label, unit, *_) in SWEEPS.items()
             if any(s.sweep == name for s in suite.scenarios)
         ],
         "versions": versions(),
@@ -257,6 +257,13 @@ def print_headline(out: Path, summary, paired) -> None:
     headline = report.HEADLINE_SCENARIO if report.HEADLINE_SCENARIO in ran else ran[0]
     print(report.headline_table(summary, paired, headline))
     print()
+    if report.ACTUATED_SCENARIO in ran and headline != report.ACTUATED_SCENARIO:
+        print(report.headline_table(summary, paired, report.ACTUATED_SCENARIO))
+        print()
+        effect = report.actuator_effect(summary, headline)
+        if effect:
+            print(effect)
+            print()
     print(report.scenario_lines(summary, headline))
 
 
@@ -272,6 +279,7 @@ def cmd_report(args) -> int:
 
 PERF_SOURCES = (
     ("benchmarks.perf", "env_figures"),  # the environment (issue 2)
+    ("benchmarks.perf", "actuated_figures"),  # the servo's step beside the ideal one (issue 15)
     ("baselines.perf", "controller_latency_figures"),  # controllers
     ("agents.perf", "ppo_throughput_figures"),  # training
     ("benchmarks.view", "logging_figures"),  # rerun logging

@@ -1,6 +1,6 @@
-"""A native batched ``gymnasium.vector.VectorEnv`` of ``HFV-v0``: a thin shell over the step.
+"""A native batched ``gymnasium.vector.VectorEnv`` of ``HFV-v1``: a thin shell over the step.
 
-Reached by ``gymnasium.make_vec("hfv_gym/HFV-v0", num_envs=N, vectorization_mode=
+Reached by ``gymnasium.make_vec("hfv_gym/HFV-v1", num_envs=N, vectorization_mode=
 "vector_entry_point")``. Every step of every sub-environment is one pass of the compiled step
 (:func:`hfv_gym.step.advance_envs`), and :class:`hfv_gym.env.HFVEnv` is this environment at
 ``N = 1``. Sub-environment ``i`` reset with seed ``s + i`` follows the same trajectory as
@@ -28,7 +28,7 @@ from hfv_gym.core import (
     make_config,
     validate_draws,
     validate_seed,
-    with_nominal_servo,
+    nominal_servo,
 )
 from hfv_gym.episodes import SERVO_SUBSTEPS, EpisodeTable, hot_rows
 from hfv_gym.integration import MORPH_SETTLED, morph_step
@@ -299,8 +299,8 @@ class HFVVectorEnv(gym.vector.VectorEnv):
                 raise ValueError(
                     f"options['draws'] must be a DrawBatch or a list of EpisodeDraw, got {forced!r}"
                 )
-            forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands)
-        forced = with_nominal_servo(self.config, forced)
+            forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands,
+                                      nominal_servo(self.config))  # fmt: skip
         if len(forced) != self.num_envs or forced.command_times.shape[1] != self._table.M:
             raise ValueError(
                 f"options['draws'] must have num_envs = {self.num_envs} entries of "
