@@ -56,11 +56,18 @@ def test_the_suites_hold_their_scenarios_and_sweeps():
     quick, full = get_suite("quick"), get_suite("full")
     for suite in (quick, full):
         keys = suite.keys()
-        assert {"paper-nominal", "paper-hybrid", "pitch-nominal", "pitch-hybrid", "heldout"} <= set(
-            keys
-        )
+        assert {"paper-nominal", "paper-hybrid", "pitch-nominal", "pitch-hybrid", "heldout",
+                "pitch-actuated", "heldout-actuated"} <= set(keys)  # fmt: skip
         sweeps = {s.sweep for s in suite.scenarios if s.sweep}
-        assert sweeps == {"inertia", "disturbance", "noise"}
+        assert sweeps == {"inertia", "disturbance", "noise", "servo_frequency", "servo_rate",
+                          "delay"}  # fmt: skip
+        for s in suite.scenarios:  # the servo's envelope keeps the nominal servo: one design
+            if s.sweep in ("servo_frequency", "servo_rate", "delay"):
+                assert s.key.startswith("pitch-actuated/")
+                assert s.scenario.actuator == "realistic" and s.scenario.sensor_delay_steps == 1
+        assert [s.value for s in suite.scenarios if s.sweep == "servo_frequency"][0] == 15.0
+        assert max(s.value for s in suite.scenarios if s.sweep == "servo_rate") == 120.0
+        assert max(s.value for s in suite.scenarios if s.sweep == "delay") == 3
         inertia = [s.value for s in suite.scenarios if s.sweep == "inertia"]
         assert min(inertia) == -0.4 and max(inertia) == 0.4
         assert all(s.scenario.inertia_spread == 0 for s in suite.scenarios if s.sweep == "inertia")
@@ -317,8 +324,9 @@ def test_the_cli_reports_a_broken_manifest_naming_it(tmp_path, capsys):
 
 def test_first_seeds_and_a_one_scenario_suite():
     quick = get_suite("quick").first_seeds(2)
-    assert {s.seeds for s in quick.scenarios if s.key != "heldout"} == {(0, 1)}
+    assert {s.seeds for s in quick.scenarios if not s.key.startswith("heldout")} == {(0, 1)}
     assert quick.get("heldout").seeds == (1_000_000, 1_000_001)  # still its own seeds
+    assert quick.get("heldout-actuated").seeds == (1_000_000, 1_000_001)
     assert quick.keys() == get_suite("quick").keys()
     for bad in (0, 9, 2.0, True):
         with pytest.raises(ValueError, match="seeds must be an integer from 1 to 8"):
