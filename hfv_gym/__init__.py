@@ -35,6 +35,14 @@ register(
     entry_point="hfv_gym.env:HFVEnv",
     vector_entry_point="hfv_gym.vector_env:HFVVectorEnv",
 )
+#: The nonlinear winged cone (hfv_gym.winged_cone): HFV-v1's observation, action and tasks.
+ENV_ID_WINGED_CONE = "hfv_gym/HFVWingedCone-v0"
+
+register(
+    id=ENV_ID_WINGED_CONE,
+    entry_point="hfv_gym.winged_cone.env:WingedConeEnv",
+    vector_entry_point="hfv_gym.winged_cone.vector_env:WingedConeVectorEnv",
+)
 register(
     id=ENV_ID_V0,
     entry_point="hfv_gym.env:HFVEnv",
@@ -43,7 +51,7 @@ register(
 )
 
 __all__ = [
-    "ACTUATORS", "Actuator", "DesignModel", "ENV_ID", "ENV_ID_V0", "get_actuator", "EnvConfig", "EpisodeDraw", "MAX_EPISODE_STEPS", "Measurement",
+    "ACTUATORS", "Actuator", "DesignModel", "ENV_ID", "ENV_ID_V0", "ENV_ID_WINGED_CONE", "get_actuator", "EnvConfig", "EpisodeDraw", "MAX_EPISODE_STEPS", "Measurement",
     "OBSERVATION_LABELS", "PRESETS", "Range", "SCENARIOS", "Scenario", "VehicleParams", "decode",
     "dynamic_coefficients", "flight_path_angle", "get_scenario", "linear_model", "make_config",
     "make_params", "normal_overload", "outputs",

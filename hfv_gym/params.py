@@ -73,6 +73,19 @@ PRESETS: dict[str, VehicleParams] = {
     "table2": VehicleParams(),
     # Remark 1 and eq 14: V* = 5104.41 m/s, rho = rho0 g with rho0 = 0.1249 kgf s^2/m^4.
     "remark1": VehicleParams(V=5104.41, rho=0.1249 * 9.806),
+    # The NASA winged cone (Wang and Stengel, 2000) linearised at its Mach 15 trim (V = 15060
+    # ft/s, h = 110000 ft, gamma = 0), in SI: the coefficients of eqs 7-12 of the fits A8-A13
+    # at the solved trim (alpha* = 0.031225 rad, beta* = 0.17619, delta_e* = -0.0069465 rad),
+    # dS_max the paper's 3.21 / 27.03 of the area. Computed by
+    # hfv_gym.winged_cone.linear_preset(trim("wc-m15")), which a test holds it to; the values
+    # and their derivation are in docs/winged-cone.md.
+    "wc-m15": VehicleParams(
+        m=136817.84003630964, Iy0=9490725.638319802, S=334.72965312, dS_max=39.75146823955605,
+        b=24.384, P0=200656.2093258528, alpha0_deg=1.7891885999664867, g=9.806665680000002,
+        V=4590.2880000000005, rho=0.012536812976643358, l_xs=0.0,
+        Cz_alpha=0.010826103717764195, Cz_delta_e=0.0, Cm_alpha=9.133671415015256e-05,
+        Cm_delta_e=0.0005095986038394416, Cm_alphadot=0.0, Cm_q=-0.11303184640638113,
+    ),  # fmt: skip
 }
 
 

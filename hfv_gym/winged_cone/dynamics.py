@@ -1,0 +1,105 @@
+"""The winged cone's longitudinal equations of motion (Wang and Stengel, JGCD 23(4), 2000,
+eqs 20-24; forces eqs 25-29) with the variable structure of the morphing-vehicle paper.
+
+State ``[V, gamma, h, alpha, q]`` (ft/s, rad, ft, rad, rad/s)::
+
+    V_dot     = (T cos alpha - D) / m - mu sin(gamma) / r^2                       (eq 20)
+    gamma_dot = (L + T sin alpha) / (m V) - (mu - V^2 r) cos(gamma) / (V r^2)     (eq 21)
+    h_dot     = V sin(gamma)                                                      (eq 22)
+    alpha_dot = q - gamma_dot                                                     (eq 23)
+    q_dot     = M_yy / I_yy                                                       (eq 24)
+
+with ``r = R_E + h``, ``L, D = q_bar (S + dS) C_L, C_D``, ``M_yy = q_bar (S + dS) c_bar (C_M,alpha
++ C_M,q + C_M,de)`` and ``T = q_bar S C_T``. The morph of eqs 7-12 (``S -> S + dS``) scales
+lift, drag and pitching moment by ``area_ratio = (S + dS) / S`` and leaves the thrust (the
+``P0`` term of eq 7 is not scaled by the area either) and the chord unchanged. The inertia of
+eq 81 is ``I_yy = IYY inertia_ratio``.
+
+The disturbance of eq 82 acts on ``alpha_dot``, ``q_dot`` and ``theta_dot``, as in HFV-v0. With
+``theta = gamma + alpha``, a term ``d_theta`` on ``theta_dot`` over ``d_alpha`` on ``alpha_dot``
+is ``d_theta - d_alpha`` on ``gamma_dot`` (zero for eq 82, which is the same on all three).
+
+Scalar functions of floats, inlined by the compiled step (:mod:`hfv_gym.winged_cone.step`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from hfv_gym.winged_cone.aero import (
+    physics,
+    density,
+    drag_coefficient,
+    elevator_lift_coefficient,
+    lift_coefficient,
+    moment_alpha_coefficient,
+    moment_elevator_coefficient,
+    moment_q_coefficient,
+    speed_of_sound,
+    thrust_coefficient,
+)
+from hfv_gym.winged_cone.units import AREA, CHORD, IYY, MASS, MU, R_EARTH
+
+#: The engine: ``beta_ddot = -2 zeta w beta_dot - w^2 beta + w^2 beta_c`` (Wang and Stengel,
+#: eq 35). Public copies use (0.7, 20 rad/s) and (0.9, 10 rad/s); this is the second, the one of
+#: the implementation the shared note cites: the slower engine, the harder case for the speed.
+ENGINE_DAMPING = 0.9
+ENGINE_FREQUENCY = 10.0  # rad/s
+
+
+@physics
+def vehicle_rates(V, gamma, h, alpha, q, beta, delta_e, area_ratio, inertia_ratio, elevator_lift,
+                  d_alpha, d_q, d_theta):  # fmt: skip
+    """``(V_dot, gamma_dot, h_dot, alpha_dot, q_dot)`` of eqs 20-24 (module docstring).
+
+    Args: the state (ft/s, rad, ft, rad, rad/s); the throttle ``beta``; the absolute elevator
+    deflection ``delta_e`` (rad); ``area_ratio`` ``(S + dS) / S``; ``inertia_ratio``
+    ``I_yy / IYY``; ``elevator_lift`` 1.0 to add the optional elevator lift (0.0: off); the
+    disturbance on alpha_dot, q_dot, theta_dot (rad/s, rad/s^2, rad/s).
+    """
+    r = R_EARTH + h
+    M = V / speed_of_sound(h)
+    q_bar = 0.5 * density(h) * V * V
+    C_L = lift_coefficient(alpha, M) + elevator_lift * elevator_lift_coefficient(alpha, delta_e)
+    C_D = drag_coefficient(alpha, M)
+    C_M = (moment_alpha_coefficient(alpha, M) + moment_q_coefficient(alpha, q, V, M)
+           + moment_elevator_coefficient(alpha, delta_e))  # fmt: skip
+    thrust = q_bar * AREA * thrust_coefficient(beta, M)
+    qS = q_bar * AREA * area_ratio
+    sin_a = math.sin(alpha)
+    cos_a = math.cos(alpha)
+    sin_g = math.sin(gamma)
+    cos_g = math.cos(gamma)
+    V_dot = (thrust * cos_a - qS * C_D) / MASS - MU * sin_g / (r * r)
+    gamma_dot = (qS * C_L + thrust * sin_a) / (MASS * V) - (MU - V * V * r) * cos_g / (V * r * r)
+    gamma_dot += d_theta - d_alpha
+    h_dot = V * sin_g
+    alpha_dot = q - gamma_dot + d_theta
+    q_dot = qS * CHORD * C_M / (IYY * inertia_ratio) + d_q
+    return V_dot, gamma_dot, h_dot, alpha_dot, q_dot
+
+
+@physics
+def engine_acceleration(beta, beta_dot, beta_c):
+    """``beta_ddot`` of the engine's second-order throttle response (eq 35), 1/s^2."""
+    w = ENGINE_FREQUENCY
+    return w * w * (beta_c - beta) - 2.0 * ENGINE_DAMPING * w * beta_dot
+
+
+@physics
+def servo_acceleration(delta, delta_dot, command, rate_limit, rate_gain, damping_rate):
+    """The elevator servo of :mod:`hfv_gym.actuator`: ``delta_ddot = 2 zeta w (sat_R(g (c -
+    delta)) - delta_dot)``, ``damping_rate = 2 zeta w``, ``rate_gain = g = w / (2 zeta)``,
+    ``rate_limit = R`` (rad/s)."""
+    s = rate_gain * (command - delta)
+    s = s if s < rate_limit else rate_limit
+    s = s if s > -rate_limit else -rate_limit
+    return damping_rate * (s - delta_dot)
+
+
+@physics
+def local_gravity(h, V):
+    """``mu / r^2 - V^2 / r`` (ft/s^2): gravity less the centripetal term, the ``g`` that
+    multiplies ``cos(gamma) / V`` in eq 21 (20.7 ft/s^2 at the Mach 15 trim)."""
+    r = R_EARTH + h
+    return MU / (r * r) - V * V / r
