@@ -20,7 +20,7 @@ physics = nb.njit(cache=True, inline="always")
 @physics
 def density(h):
     """A7: ``rho = 0.00238 exp(-h / 24000)``, slug/ft^3."""
-    return 0.00238 * math.exp(-h / 24000.0)
+    return 0.00238 * math.exp(h * (-1.0 / 24000.0))
 
 
 @physics
@@ -59,7 +59,7 @@ def drag_coefficient(alpha, M):
 @physics
 def moment_alpha_coefficient(alpha, M):
     """A11: ``C_M,alpha = 1e-4 (0.06 - exp(-M / 3))(-6565 alpha^2 + 6875 alpha + 1)``."""
-    return 1e-4 * (0.06 - math.exp(-M / 3.0)) * ((-6565.0 * alpha + 6875.0) * alpha + 1.0)
+    return 1e-4 * (0.06 - math.exp(M * (-1.0 / 3.0))) * ((-6565.0 * alpha + 6875.0) * alpha + 1.0)
 
 
 @physics

@@ -45,6 +45,8 @@ from hfv_gym.winged_cone.units import AREA, CHORD, IYY, MASS, MU, R_EARTH
 #: the implementation the shared note cites: the slower engine, the harder case for the speed.
 ENGINE_DAMPING = 0.9
 ENGINE_FREQUENCY = 10.0  # rad/s
+_INV_MASS = 1.0 / MASS
+_INV_IYY = 1.0 / IYY
 
 
 @physics
@@ -70,12 +72,16 @@ def vehicle_rates(V, gamma, h, alpha, q, beta, delta_e, area_ratio, inertia_rati
     cos_a = math.cos(alpha)
     sin_g = math.sin(gamma)
     cos_g = math.cos(gamma)
-    V_dot = (thrust * cos_a - qS * C_D) / MASS - MU * sin_g / (r * r)
-    gamma_dot = (qS * C_L + thrust * sin_a) / (MASS * V) - (MU - V * V * r) * cos_g / (V * r * r)
+    # Reciprocals once: divisions dominate the arithmetic of the step.
+    inv_r = 1.0 / r
+    inv_V = 1.0 / V
+    gravity = MU * inv_r * inv_r
+    V_dot = (thrust * cos_a - qS * C_D) * _INV_MASS - gravity * sin_g
+    gamma_dot = ((qS * C_L + thrust * sin_a) * _INV_MASS - (gravity - V * V * inv_r) * cos_g) * inv_V
     gamma_dot += d_theta - d_alpha
     h_dot = V * sin_g
     alpha_dot = q - gamma_dot + d_theta
-    q_dot = qS * CHORD * C_M / (IYY * inertia_ratio) + d_q
+    q_dot = qS * CHORD * C_M * _INV_IYY / inertia_ratio + d_q
     return V_dot, gamma_dot, h_dot, alpha_dot, q_dot
 
 

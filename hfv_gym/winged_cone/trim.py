@@ -136,7 +136,7 @@ def trim(condition: str | FlightCondition = "wc-m15", elevator_lift: bool = Fals
     alpha, beta, delta_e = (float(v) for v in solution.x)
     residual = float(np.max(np.abs(rates(solution.x))))
     where = f"flight condition {condition.name!r} (V = {V:.6g} ft/s, h = {h:.6g} ft)"
-    if not solution.success or residual > TOLERANCE:
+    if residual > TOLERANCE:  # the residual decides: "xtol too small" at 1e-17 is a trim
         raise ValueError(f"no trim found at {where}: {solution.message} (residual {residual:.3g})")
     if not THROTTLE_RANGE[0] <= beta <= THROTTLE_RANGE[1]:
         raise ValueError(f"no trim in range at {where}: throttle {beta:.4g} outside "

@@ -97,13 +97,13 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
     """``num_envs`` copies of :class:`~hfv_gym.winged_cone.env.WingedConeEnv`, stepped together.
 
     Arguments are those of ``WingedConeEnv`` plus ``num_envs``, ``max_episode_steps`` (default:
-    the scenario's duration over ``dt``) and ``num_threads`` (default: numba's from 1024
-    sub-environments on, else one; the results do not depend on it). Only Gymnasium's
+    the scenario's duration over ``dt``) and ``num_threads`` (default one: on the loaded
+    two-core machine it was measured on, numba's two threads ran the pass at N = 1024 six times
+    slower than one, ``docs/winged-cone.md``; the results do not depend on it). Only Gymnasium's
     ``NEXT_STEP`` autoreset is implemented (``autoreset_mode`` other than it is refused).
     ``info`` is a dict of arrays with a leading ``num_envs`` axis.
     """
 
-    THREADS_FROM_NUM_ENVS = 1024
     PREFETCH_DEPTH = 2
     CHUNKS_PER_THREAD = 4
 
@@ -165,8 +165,7 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.render_mode = None
         if num_threads is None:
-            num_threads = (1 if self.num_envs < self.THREADS_FROM_NUM_ENVS
-                           else kernel.nb.config.NUMBA_NUM_THREADS)  # fmt: skip
+            num_threads = 1
         self.num_threads = _positive_int("num_threads", num_threads)
         self._threads = min(self.num_threads, kernel.nb.config.NUMBA_NUM_THREADS)
         self._allocate()
