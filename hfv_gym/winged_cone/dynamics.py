@@ -50,6 +50,16 @@ _INV_IYY = 1.0 / IYY
 
 
 @physics
+def _sin_cos(x):
+    """``(sin x, cos x)``; within 1 rad the cosine is ``sqrt(1 - sin^2 x)`` (exact to rounding
+    there, and a square root costs a fraction of a second transcendental call)."""
+    s = math.sin(x)
+    if -1.0 < x < 1.0:
+        return s, math.sqrt(1.0 - s * s)
+    return s, math.cos(x)
+
+
+@physics
 def vehicle_rates(V, gamma, h, alpha, q, beta, delta_e, area_ratio, inertia_ratio, elevator_lift,
                   d_alpha, d_q, d_theta):  # fmt: skip
     """``(V_dot, gamma_dot, h_dot, alpha_dot, q_dot)`` of eqs 20-24 (module docstring).
@@ -68,10 +78,8 @@ def vehicle_rates(V, gamma, h, alpha, q, beta, delta_e, area_ratio, inertia_rati
            + moment_elevator_coefficient(alpha, delta_e))  # fmt: skip
     thrust = q_bar * AREA * thrust_coefficient(beta, M)
     qS = q_bar * AREA * area_ratio
-    sin_a = math.sin(alpha)
-    cos_a = math.cos(alpha)
-    sin_g = math.sin(gamma)
-    cos_g = math.cos(gamma)
+    sin_a, cos_a = _sin_cos(alpha)
+    sin_g, cos_g = _sin_cos(gamma)
     # Reciprocals once: divisions dominate the arithmetic of the step.
     inv_r = 1.0 / r
     inv_V = 1.0 / V

@@ -86,12 +86,18 @@ def morph_area(t, morph_time, amplitude, rate):
 
 
 @_inline
-def derivatives(t, V, gamma, h, alpha, q, beta, beta_dot, delta, delta_dot, beta_c, command, rec,
-                cfg, actuated):  # fmt: skip
-    """The nine state derivatives at time ``t``: eqs 20-24 with ``dS(t)``, ``d(t)``, the
-    engine and (``actuated``) the servo; ``delta`` is the deflection from trim."""
+def disturbance_phase(t, rec, disturbed):
+    """``sin(w t + phase)`` of eq 82 (0 where the episode has no disturbance)."""
+    return math.sin(rec[_E.frequency] * t + rec[_E.phase]) if disturbed else 0.0
+
+
+@_inline
+def derivatives(t, s, V, gamma, h, alpha, q, beta, beta_dot, delta, delta_dot, beta_c, command,
+                rec, cfg, actuated):  # fmt: skip
+    """The nine state derivatives at time ``t``: eqs 20-24 with ``dS(t)``, ``d(t) = amplitude
+    s`` (``s`` the disturbance's phase sine at ``t``), the engine and (``actuated``) the servo;
+    ``delta`` is the deflection from trim."""
     dS = morph_area(t, rec[_E.morph_time], rec[_E.morph_amplitude], cfg[_C.morph_rate])
-    s = math.sin(rec[_E.frequency] * t + rec[_E.phase])
     V_dot, gamma_dot, h_dot, alpha_dot, q_dot = vehicle_rates(
         V, gamma, h, alpha, q, beta, cfg[_C.delta_trim] + delta, 1.0 + dS / cfg[_C.area],
         rec[_E.inertia_ratio], cfg[_C.elevator_lift], rec[_E.amplitude] * s,
@@ -111,18 +117,24 @@ def rk4(t, dt, n, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg,
     substep its rate is kept within ``R`` and the deflection within ``limit`` (an inelastic
     stop), as :mod:`hfv_gym.actuator` specifies."""
     h = dt / n
+    disturbed = rec[_E.amplitude] != 0.0 or rec[_E.amplitude + 1] != 0.0 or rec[
+        _E.amplitude + 2] != 0.0
+    s_end = disturbance_phase(t, rec, disturbed)
     for j in range(n):
         tj = t + j * h
-        k1 = derivatives(tj, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg,
+        s_start = s_end  # the stages at t, t + h/2 (twice) and t + h share three phases
+        s_mid = disturbance_phase(tj + 0.5 * h, rec, disturbed)
+        s_end = disturbance_phase(tj + h, rec, disturbed)
+        k1 = derivatives(tj, s_start, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg,
                          actuated)  # fmt: skip
         a = 0.5 * h
-        k2 = derivatives(tj + a, y0 + a * k1[0], y1 + a * k1[1], y2 + a * k1[2], y3 + a * k1[3],
+        k2 = derivatives(tj + a, s_mid, y0 + a * k1[0], y1 + a * k1[1], y2 + a * k1[2], y3 + a * k1[3],
                          y4 + a * k1[4], y5 + a * k1[5], y6 + a * k1[6], y7 + a * k1[7],
                          y8 + a * k1[8], beta_c, command, rec, cfg, actuated)  # fmt: skip
-        k3 = derivatives(tj + a, y0 + a * k2[0], y1 + a * k2[1], y2 + a * k2[2], y3 + a * k2[3],
+        k3 = derivatives(tj + a, s_mid, y0 + a * k2[0], y1 + a * k2[1], y2 + a * k2[2], y3 + a * k2[3],
                          y4 + a * k2[4], y5 + a * k2[5], y6 + a * k2[6], y7 + a * k2[7],
                          y8 + a * k2[8], beta_c, command, rec, cfg, actuated)  # fmt: skip
-        k4 = derivatives(tj + h, y0 + h * k3[0], y1 + h * k3[1], y2 + h * k3[2], y3 + h * k3[3],
+        k4 = derivatives(tj + h, s_end, y0 + h * k3[0], y1 + h * k3[1], y2 + h * k3[2], y3 + h * k3[3],
                          y4 + h * k3[4], y5 + h * k3[5], y6 + h * k3[6], y7 + h * k3[7],
                          y8 + h * k3[8], beta_c, command, rec, cfg, actuated)  # fmt: skip
         b = h / 6.0
