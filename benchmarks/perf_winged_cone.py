@@ -32,9 +32,15 @@ def winged_cone_figures(repeats: int = 5, quick: bool = False,
     n = 1024
     steps = 100 if quick else 400
     for threads in (None, 1):
+
         def make_ours(threads=threads):
-            return gym.make_vec(hfv_gym.ENV_ID_WINGED_CONE, num_envs=n, scenario=scenario,
-                                num_threads=threads, vectorization_mode="vector_entry_point")
+            return gym.make_vec(
+                hfv_gym.ENV_ID_WINGED_CONE,
+                num_envs=n,
+                scenario=scenario,
+                num_threads=threads,
+                vectorization_mode="vector_entry_point",
+            )
 
         def make_anchor():
             return gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")

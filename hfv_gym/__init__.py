@@ -51,8 +51,9 @@ register(
 )
 
 __all__ = [
-    "ACTUATORS", "Actuator", "DesignModel", "ENV_ID", "ENV_ID_V0", "ENV_ID_WINGED_CONE", "get_actuator", "EnvConfig", "EpisodeDraw", "MAX_EPISODE_STEPS", "Measurement",
+    "ACTUATORS", "Actuator", "DesignModel", "ENV_ID", "ENV_ID_V0", "get_actuator", "EnvConfig", "EpisodeDraw", "MAX_EPISODE_STEPS", "Measurement",
     "OBSERVATION_LABELS", "PRESETS", "Range", "SCENARIOS", "Scenario", "VehicleParams", "decode",
     "dynamic_coefficients", "flight_path_angle", "get_scenario", "linear_model", "make_config",
     "make_params", "normal_overload", "outputs",
+    "ENV_ID_WINGED_CONE",
 ]  # fmt: skip

@@ -71,9 +71,11 @@ def test_the_episodes_are_drawn_as_in_hfv_v1():
         assert a.d_mu == b.d_mu and a.morph_time == b.morph_time
         assert a.command_times == b.command_times and a.command_values == b.command_values
         assert a.morph_amplitude / ours.config.params.dS_max == pytest.approx(
-            b.morph_amplitude / theirs.config.params.dS_max, rel=1e-12)
+            b.morph_amplitude / theirs.config.params.dS_max, rel=1e-12
+        )
         assert a.inertia / ours.config.params.Iy0 == pytest.approx(
-            b.inertia / theirs.config.params.Iy0, rel=1e-12)
+            b.inertia / theirs.config.params.Iy0, rel=1e-12
+        )
 
 
 def test_the_noise_is_the_streams_bit_for_bit():
@@ -100,18 +102,34 @@ def _reference(env, actions, x_final_steps):
         V, g, h, a, q, b, bd, d, dd = y
         dS = 0.0 if time < tm else A_m * math.tanh(rate * (time - tm))
         s = math.sin(draw.disturbance_frequency * time + draw.disturbance_phase)
-        r = vehicle_rates(V, g, h, a, q, b, t.delta_e + d, 1.0 + dS / cfg.params.S, ratio, 0.0,
-                          amp[0] * s, amp[1] * s, amp[2] * s)
+        r = vehicle_rates(
+            V,
+            g,
+            h,
+            a,
+            q,
+            b,
+            t.delta_e + d,
+            1.0 + dS / cfg.params.S,
+            ratio,
+            0.0,
+            amp[0] * s,
+            amp[1] * s,
+            amp[2] * s,
+        )
         out = [*r, bd, engine_acceleration(b, bd, beta_c), 0.0, 0.0]
         if not servo.ideal:
             w, z = draw.actuator_frequency, servo.damping
-            out[7:] = [dd, servo_acceleration(d, dd, c, draw.actuator_rate_limit, w / (2 * z),
-                                              2 * z * w)]
+            out[7:] = [
+                dd,
+                servo_acceleration(d, dd, c, draw.actuator_rate_limit, w / (2 * z), 2 * z * w),
+            ]
         return out
 
     x0 = draw.x0
-    y = np.array([t.V, draw.d_mu + x0[2] - x0[0], t.h, t.alpha + x0[0], x0[1], t.beta, 0.0, 0.0,
-                  0.0])
+    y = np.array(
+        [t.V, draw.d_mu + x0[2] - x0[0], t.h, t.alpha + x0[0], x0[1], t.beta, 0.0, 0.0, 0.0]
+    )
     v_int = 0.0
     states = []
     for k, a in enumerate(actions):
@@ -124,8 +142,9 @@ def _reference(env, actions, x_final_steps):
         t0, t1 = k * dt, (k + 1) * dt
         cuts = [t0] + ([tm] if t0 < tm < t1 else []) + [t1]
         for lo, hi in zip(cuts[:-1], cuts[1:]):
-            y = solve_ivp(f, (lo, hi), y, method="DOP853", rtol=1e-11, atol=1e-12,
-                          args=(beta_c, c)).y[:, -1]
+            y = solve_ivp(
+                f, (lo, hi), y, method="DOP853", rtol=1e-11, atol=1e-12, args=(beta_c, c)
+            ).y[:, -1]
         if k + 1 in x_final_steps:
             states.append(y.copy())
     return states
@@ -159,6 +178,7 @@ def test_a_non_finite_state_ends_the_episode_and_says_so():
     env.reset(seed=0)
     draw = env.draw
     import dataclasses
+
     env.reset(seed=0, options={"draw": dataclasses.replace(draw, inertia=1e-300)})
     with pytest.warns(RuntimeWarning, match="non-finite state"):
         for _ in range(5):

@@ -8,7 +8,7 @@ import pytest
 
 import hfv_gym
 from hfv_gym.winged_cone import linear_preset, pitch_jacobian, trim
-from hfv_gym.winged_cone.units import DS_MAX, AREA
+from hfv_gym.winged_cone.units import AREA, DS_MAX
 
 #: The stated tolerance: entries agree to 1e-8 of the largest (central differences of step
 #: 1e-6 leave about 1e-10; the preset's literals are exact to the last digit).
@@ -23,8 +23,9 @@ def test_the_preset_is_the_fits_at_the_trim():
     built = linear_preset(trim("wc-m15"))
     preset = hfv_gym.PRESETS["wc-m15"]
     for field in dataclasses.fields(preset):
-        assert getattr(preset, field.name) == pytest.approx(getattr(built, field.name),
-                                                            rel=1e-12, abs=1e-300), field.name
+        assert getattr(preset, field.name) == pytest.approx(
+            getattr(built, field.name), rel=1e-12, abs=1e-300
+        ), field.name
 
 
 @pytest.mark.parametrize("area, inertia", [(0.0, 1.0), (1.0, 1.0), (-1.0, 1.2), (1.0, 0.8)])

@@ -35,9 +35,11 @@ def test_the_fits_reduce_at_mach_15_to_the_constant_coefficient_model(alpha):
     M = 15.0
     assert aero.lift_coefficient(alpha, M) == pytest.approx(0.6203 * alpha, rel=1e-4)
     assert aero.drag_coefficient(alpha, M) == pytest.approx(
-        0.645 * alpha**2 + 0.0043378 * alpha + 0.003772, rel=1e-4)
+        0.645 * alpha**2 + 0.0043378 * alpha + 0.003772, rel=1e-4
+    )
     assert aero.moment_alpha_coefficient(alpha, M) == pytest.approx(
-        -0.034967 * alpha**2 + 0.036618 * alpha + 5.3262e-6, rel=1e-4, abs=1e-9)
+        -0.034967 * alpha**2 + 0.036618 * alpha + 5.3262e-6, rel=1e-4, abs=1e-9
+    )
     assert aero.moment_elevator_coefficient(alpha, 0.01) == pytest.approx(0.0292 * (0.01 - alpha))
 
 
@@ -47,8 +49,9 @@ def test_thrust_law_a10_at_mach_15_and_its_branches():
     below, above = aero.thrust_coefficient(1 - 1e-12, 15.0), aero.thrust_coefficient(1.0, 15.0)
     assert below == pytest.approx(above, rel=1e-9)  # continuous at beta = 1
     # below beta = 1 the Mach form is 1.15 * 0.0105 (1 + 17 / M) beta
-    assert aero.thrust_coefficient(0.3, 7.0) == pytest.approx(1.15 * 0.0105 * (1 + 17 / 7) * 0.3,
-                                                               rel=2e-4)
+    assert aero.thrust_coefficient(0.3, 7.0) == pytest.approx(
+        1.15 * 0.0105 * (1 + 17 / 7) * 0.3, rel=2e-4
+    )
 
 
 def test_the_mach_15_trim_is_near_the_published_one():
@@ -61,7 +64,8 @@ def test_the_mach_15_trim_is_near_the_published_one():
     assert t.beta == pytest.approx(0.176186, abs=1e-5)
     assert t.delta_e == pytest.approx(-0.00694646, abs=1e-7)
     V_dot, gamma_dot, h_dot, alpha_dot, q_dot = vehicle_rates(
-        t.V, 0.0, t.h, t.alpha, 0.0, t.beta, t.delta_e, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+        t.V, 0.0, t.h, t.alpha, 0.0, t.beta, t.delta_e, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0
+    )
     assert max(abs(V_dot), abs(gamma_dot), abs(h_dot), abs(alpha_dot), abs(q_dot)) < 1e-10
 
 
@@ -95,8 +99,9 @@ def test_the_morph_scales_lift_drag_and_moment_but_not_thrust():
     gravity = -(units.MU - t.V**2 * r) / (t.V * r * r)
     T = t.thrust
     lift = base[1] - gravity - T * math.sin(t.alpha + 0.01) / (units.MASS * t.V)
-    assert morphed[1] - gravity - T * math.sin(t.alpha + 0.01) / (units.MASS * t.V) == \
-        pytest.approx(1.1 * lift, rel=1e-9)
+    assert morphed[1] - gravity - T * math.sin(t.alpha + 0.01) / (
+        units.MASS * t.V
+    ) == pytest.approx(1.1 * lift, rel=1e-9)
     heavier = vehicle_rates(*args, 1.0, 1.25, 0.0, 0.0, 0.0, 0.0)
     assert heavier[4] == pytest.approx(base[4] / 1.25, rel=1e-12)  # eq 81's inertia
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 
 from hfv_gym.winged_cone.aero import (
-    physics,
     density,
     drag_coefficient,
     elevator_lift_coefficient,
@@ -35,6 +34,7 @@ from hfv_gym.winged_cone.aero import (
     moment_alpha_coefficient,
     moment_elevator_coefficient,
     moment_q_coefficient,
+    physics,
     speed_of_sound,
     thrust_coefficient,
 )
@@ -85,7 +85,9 @@ def vehicle_rates(V, gamma, h, alpha, q, beta, delta_e, area_ratio, inertia_rati
     inv_V = 1.0 / V
     gravity = MU * inv_r * inv_r
     V_dot = (thrust * cos_a - qS * C_D) * _INV_MASS - gravity * sin_g
-    gamma_dot = ((qS * C_L + thrust * sin_a) * _INV_MASS - (gravity - V * V * inv_r) * cos_g) * inv_V
+    gamma_dot = (
+        (qS * C_L + thrust * sin_a) * _INV_MASS - (gravity - V * V * inv_r) * cos_g
+    ) * inv_V
     gamma_dot += d_theta - d_alpha
     h_dot = V * sin_g
     alpha_dot = q - gamma_dot + d_theta

@@ -133,7 +133,9 @@ class WingedConeEnv(gym.Env):
         seed = validate_seed(seed)
         if options is not None:
             if not isinstance(options, dict) or sorted(options) not in ([], ["draw"]):
-                raise ValueError(f"options must be None or {{'draw': EpisodeDraw}}, got {options!r}")
+                raise ValueError(
+                    f"options must be None or {{'draw': EpisodeDraw}}, got {options!r}"
+                )
             draw = options.get("draw")
             if draw is not None and not isinstance(draw, EpisodeDraw):
                 raise ValueError(f"options['draw'] must be an EpisodeDraw, got {draw!r}")

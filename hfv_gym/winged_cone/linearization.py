@@ -36,7 +36,18 @@ from hfv_gym.params import VehicleParams
 from hfv_gym.winged_cone.dynamics import vehicle_rates
 from hfv_gym.winged_cone.trim import Trim
 from hfv_gym.winged_cone.units import (
-    AREA, CHORD, DS_MAX, FT, FT2, G0, IYY, LBF, MASS, SLUG, SLUG_FT2, SLUG_PER_FT3,
+    AREA,
+    CHORD,
+    DS_MAX,
+    FT,
+    FT2,
+    G0,
+    IYY,
+    LBF,
+    MASS,
+    SLUG,
+    SLUG_FT2,
+    SLUG_PER_FT3,
 )  # fmt: skip
 
 PAPER_DEG = 57.3  # the factor of eqs 7-10 (hfv_gym.plant.DEG)

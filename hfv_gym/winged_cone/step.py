@@ -117,26 +117,30 @@ def rk4(t, dt, n, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg,
     substep its rate is kept within ``R`` and the deflection within ``limit`` (an inelastic
     stop), as :mod:`hfv_gym.actuator` specifies."""
     h = dt / n
-    disturbed = rec[_E.amplitude] != 0.0 or rec[_E.amplitude + 1] != 0.0 or rec[
-        _E.amplitude + 2] != 0.0
+    disturbed = (
+        rec[_E.amplitude] != 0.0 or rec[_E.amplitude + 1] != 0.0 or rec[_E.amplitude + 2] != 0.0
+    )
     s_end = disturbance_phase(t, rec, disturbed)
     for j in range(n):
         tj = t + j * h
         s_start = s_end  # the stages at t, t + h/2 (twice) and t + h share three phases
         s_mid = disturbance_phase(tj + 0.5 * h, rec, disturbed)
         s_end = disturbance_phase(tj + h, rec, disturbed)
-        k1 = derivatives(tj, s_start, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg,
-                         actuated)  # fmt: skip
+        k1 = derivatives(tj, s_start, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec,
+                         cfg, actuated)  # fmt: skip
         a = 0.5 * h
-        k2 = derivatives(tj + a, s_mid, y0 + a * k1[0], y1 + a * k1[1], y2 + a * k1[2], y3 + a * k1[3],
-                         y4 + a * k1[4], y5 + a * k1[5], y6 + a * k1[6], y7 + a * k1[7],
-                         y8 + a * k1[8], beta_c, command, rec, cfg, actuated)  # fmt: skip
-        k3 = derivatives(tj + a, s_mid, y0 + a * k2[0], y1 + a * k2[1], y2 + a * k2[2], y3 + a * k2[3],
-                         y4 + a * k2[4], y5 + a * k2[5], y6 + a * k2[6], y7 + a * k2[7],
-                         y8 + a * k2[8], beta_c, command, rec, cfg, actuated)  # fmt: skip
-        k4 = derivatives(tj + h, s_end, y0 + h * k3[0], y1 + h * k3[1], y2 + h * k3[2], y3 + h * k3[3],
-                         y4 + h * k3[4], y5 + h * k3[5], y6 + h * k3[6], y7 + h * k3[7],
-                         y8 + h * k3[8], beta_c, command, rec, cfg, actuated)  # fmt: skip
+        k2 = derivatives(tj + a, s_mid, y0 + a * k1[0], y1 + a * k1[1], y2 + a * k1[2],
+                         y3 + a * k1[3], y4 + a * k1[4], y5 + a * k1[5], y6 + a * k1[6],
+                         y7 + a * k1[7], y8 + a * k1[8], beta_c, command, rec, cfg,
+                         actuated)  # fmt: skip
+        k3 = derivatives(tj + a, s_mid, y0 + a * k2[0], y1 + a * k2[1], y2 + a * k2[2],
+                         y3 + a * k2[3], y4 + a * k2[4], y5 + a * k2[5], y6 + a * k2[6],
+                         y7 + a * k2[7], y8 + a * k2[8], beta_c, command, rec, cfg,
+                         actuated)  # fmt: skip
+        k4 = derivatives(tj + h, s_end, y0 + h * k3[0], y1 + h * k3[1], y2 + h * k3[2],
+                         y3 + h * k3[3], y4 + h * k3[4], y5 + h * k3[5], y6 + h * k3[6],
+                         y7 + h * k3[7], y8 + h * k3[8], beta_c, command, rec, cfg,
+                         actuated)  # fmt: skip
         b = h / 6.0
         y0 += b * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
         y1 += b * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])

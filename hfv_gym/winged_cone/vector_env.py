@@ -422,5 +422,3 @@ INFO_ROWS = tuple(
     (name, getattr(INFO.at, name) if width == 1 else INFO.slice(name))
     for name, width in INFO.widths.items()
 )
-
-
