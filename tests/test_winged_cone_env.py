@@ -264,3 +264,23 @@ def test_step_before_reset_and_after_the_end_raise():
 
 def test_the_morph_settles_within_the_stated_window():
     assert MORPH_SETTLED / 1000.0 == pytest.approx(0.008)
+
+
+@pytest.mark.parametrize("kwargs", [{"condition": "table2"}, {"elevator_lift": True},
+                                    {"throttle": "trim"}])  # fmt: skip
+def test_the_other_conditions_and_options_fly_and_design_at_their_trim(kwargs):
+    import dataclasses
+
+    from hfv_gym.winged_cone import linear_preset
+
+    env = WingedConeEnv(scenario="pitch-nominal", **kwargs)
+    design, built = env.design_model().params, linear_preset(env.trim)
+    for field in dataclasses.fields(built):
+        assert getattr(design, field.name) == pytest.approx(getattr(built, field.name), rel=1e-12)
+    obs, info = env.reset(seed=0)
+    assert info["airspeed"] == env.trim.V and info["altitude"] == env.trim.h
+    for _ in range(50):
+        obs, _, terminated, _, info = env.step(np.zeros(1, np.float32))
+    assert np.isfinite(obs).all() and not terminated
+    if kwargs.get("throttle") == "trim":
+        assert info["throttle"] == pytest.approx(env.trim.beta, rel=1e-6)
