@@ -35,6 +35,14 @@ register(
     entry_point="hfv_gym.env:HFVEnv",
     vector_entry_point="hfv_gym.vector_env:HFVVectorEnv",
 )
+#: The nonlinear winged cone (hfv_gym.winged_cone): HFV-v1's observation, action and tasks.
+ENV_ID_WINGED_CONE = "hfv_gym/HFVWingedCone-v0"
+
+register(
+    id=ENV_ID_WINGED_CONE,
+    entry_point="hfv_gym.winged_cone.env:WingedConeEnv",
+    vector_entry_point="hfv_gym.winged_cone.vector_env:WingedConeVectorEnv",
+)
 register(
     id=ENV_ID_V0,
     entry_point="hfv_gym.env:HFVEnv",
@@ -47,4 +55,5 @@ __all__ = [
     "OBSERVATION_LABELS", "PRESETS", "Range", "SCENARIOS", "Scenario", "VehicleParams", "decode",
     "dynamic_coefficients", "flight_path_angle", "get_scenario", "linear_model", "make_config",
     "make_params", "normal_overload", "outputs",
+    "ENV_ID_WINGED_CONE",
 ]  # fmt: skip
