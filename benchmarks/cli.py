@@ -280,6 +280,7 @@ def cmd_report(args) -> int:
 PERF_SOURCES = (
     ("benchmarks.perf", "env_figures"),  # the environment (issue 2)
     ("benchmarks.perf", "actuated_figures"),  # the servo's step beside the ideal one (issue 15)
+    ("benchmarks.perf_winged_cone", "winged_cone_figures"),  # the nonlinear plant (issue 16)
     ("baselines.perf", "controller_latency_figures"),  # controllers
     ("agents.perf", "ppo_throughput_figures"),  # training
     ("benchmarks.view", "logging_figures"),  # rerun logging
