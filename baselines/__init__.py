@@ -14,10 +14,19 @@ The paper's controllers (eqs 29-77, :mod:`baselines.ndi`): ``ndi-nominal``, ``nd
 ``ndi-smo``, ``ndi-hybrid``; none of them controls theta (``docs/model.md`` 4.1). A repair that
 does, labelled so everywhere: ``repaired-hybrid-ndi`` (:mod:`baselines.repaired`). Textbook
 baselines: ``lqr-integral`` (:mod:`baselines.lqr`) and ``pid-cascade`` (:mod:`baselines.pid`).
+Flight control's own answer to actuator dynamics and model error: ``indi``, incremental NDI
+(Sieberling, Chu and Mulder, JGCD 33(6), 2010; Smeur, Chu and de Croon, JGCD 39(3), 2016;
+:mod:`baselines.indi`).
+
+Where the design model has a servo or a measurement delay (the actuated tasks) the textbook
+controllers, the repair and ``indi`` are designed for them (each module says how); the paper's
+four stay literal. Without either, every controller is the one designed for the instant
+elevator, unchanged.
 """
 
 from __future__ import annotations
 
+from baselines.indi import IncrementalNDI
 from baselines.lqr import LQRIntegral
 from baselines.ndi import AdaptiveNDI, HybridNDI, NominalNDI, SlidingModeNDI
 from baselines.pid import CascadedPID
@@ -35,6 +44,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "repaired-hybrid-ndi": RepairedHybridNDI,
     "lqr-integral": LQRIntegral,
     "pid-cascade": CascadedPID,
+    "indi": IncrementalNDI,
 }
 
 
@@ -53,6 +63,7 @@ def make_controller(name: str, design_model: DesignModel, **gains) -> Controller
 
 
 __all__ = [
-    "CONTROLLERS", "AdaptiveNDI", "CascadedPID", "Controller", "HybridNDI", "LQRIntegral",
+    "CONTROLLERS", "AdaptiveNDI", "CascadedPID", "Controller", "HybridNDI", "IncrementalNDI",
+    "LQRIntegral",
     "NominalNDI", "RepairedHybridNDI", "SlidingModeNDI", "make_controller",
 ]  # fmt: skip

@@ -30,6 +30,7 @@ controller is built. Both raise ``ValueError`` naming the offending value.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 
@@ -221,12 +222,16 @@ class RepairGains:
     observer_phi2: tuple[float, float, float] = (400.0, 400.0, 100.0)  # integral switching gain
     observer_boundary_layer: tuple[float, float, float] = (1.0, 1.0, 1.0)  # units of s
     adapt: bool = True  # passive adaptive compensation of the inertia on
+    # the actuated design only (a servo or a delay): the hedged reference model of theta
+    reference_omega: float = 8.0  # natural frequency, rad/s
+    reference_zeta: float = 1.0  # damping ratio
 
     def __post_init__(self) -> None:
         _check_triples(self)
         _check_positive(self, "omega", "zeta", "observer_phi1", "observer_phi2",
                         "observer_boundary_layer")  # fmt: skip
         _check_nonnegative(self, "omega_hvs")
+        _check_positive(self, "reference_omega", "reference_zeta")
 
     @classmethod
     def for_design(cls, design: DesignModel) -> RepairGains:
@@ -235,14 +240,22 @@ class RepairGains:
         ``phi2 = w^2``), so the discrete loop and observer poles stay those chosen at 0.01 s, and
         ``omega_hvs = omega / S``."""
         c = bandwidth_scale(design.dt)
-        default = cls()
+        default = REPAIR_ACTUATED if _actuated(design) else cls()
         omega = default.omega * c
         return cls(
             omega=omega,
             omega_hvs=omega / design.params.S,
             observer_phi1=tuple(p * c for p in default.observer_phi1),
             observer_phi2=tuple(p * c * c for p in default.observer_phi2),
+            adapt=default.adapt,
+            reference_omega=default.reference_omega * c,
+            reference_zeta=default.reference_zeta,
         )
+
+
+#: The repair where the design model has a servo or a delay. PLACEHOLDER
+REPAIR_ACTUATED = RepairGains(omega=15.0, omega_hvs=15.0 / S_REF, adapt=False,
+                              reference_omega=8.0)  # fmt: skip
 
 
 #: The repair's adaptation: the printed R gains with a dead zone against sensor noise and a
@@ -284,6 +297,28 @@ class LQRGains:
                 f"LQRGains.setpoint_weight must be in [0, 1], got {self.setpoint_weight!r}"
             )
 
+    @classmethod
+    def for_design(cls, design: DesignModel) -> LQRGains:
+        """The defaults above for the instant elevator without delay; :data:`LQR_ACTUATED` where
+        the design model has a servo or a measurement delay."""
+        return LQR_ACTUATED if _actuated(design) else cls()
+
+
+def _actuated(design: DesignModel) -> bool:
+    """The design model has a servo or a measurement delay."""
+    return not design.actuator.ideal or design.sensor_delay_steps > 0
+
+
+#: The LQR's weights for the actuated design model (:func:`baselines.lqr.actuated_augmented_model`:
+#: the plant, the nominal servo, the nominal delay and the integral). Chosen on validation seeds
+#: (``pitch-actuated`` and ``train-actuated``, seeds 90000-90015), by the lowest median theta IAE
+#: among a small grid (R 0.1-100, integral weight 10-300, setpoint weight 0.3-1) that loses no
+#: validation episode: R = 0.1 loses every ``pitch-actuated`` episode, R = 0.3 one in 16 of
+#: ``train-actuated`` (whose servo and delay are drawn per episode); R = 1 with the integral
+#: weight 100 gives 0.028 rad s on ``pitch-actuated`` and 0.042 on ``train-actuated``. The
+#: setpoint weight 0.3 keeps the theta overshoot near 3 % (0.6: 20 %, 1: 55 %).
+LQR_ACTUATED = LQRGains(Q=(0.0, 0.0, 1.0, 100.0), R=1.0, setpoint_weight=0.3)
+
 
 @dataclass(frozen=True)
 class PIDGains:
@@ -315,12 +350,61 @@ class PIDGains:
         """The defaults on ``design``: both loops' bandwidths scaled by :func:`bandwidth_scale` of
         its ``dt``, the
         proportional gains (rad/s) by it, the integral gains (rad/s^2) by its square, so the
-        crossovers and the integral zeros keep their ratios and ``kp_q dt`` stays 0.8."""
+        crossovers and the integral zeros keep their ratios and ``kp_q dt`` stays 0.8. Where the
+        design has a servo or a delay the gains scaled are :data:`PID_ACTUATED`'s."""
         c = bandwidth_scale(design.dt)
-        default = cls()
+        default = PID_ACTUATED if _actuated(design) else cls()
         return cls(
             kp_theta=default.kp_theta * c,
             ki_theta=default.ki_theta * c * c,
+            setpoint_weight=default.setpoint_weight,
             kp_q=default.kp_q * c,
             ki_q=default.ki_q * c * c,
         )
+
+
+#: The PID where the design model has a servo or a delay. Chosen on validation seeds
+#: (``pitch-actuated``, seeds 90000-90007): first every gain of the defaults scaled together
+#: (0.1 to 0.4: 0.1 and 0.4 lose every episode, the best, 0.3, gives 0.075 rad s with 30 %
+#: overshoot), then the inner loop held at kp_q = 20, ki_q = 60 and a few outer gains and setpoint
+#: weights tried (kp_theta 5-10, ki_theta 5-25, b 0.3-0.7): 0.046 rad s, overshoot 12 %.
+PID_ACTUATED = PIDGains(kp_theta=8.0, ki_theta=25.0, setpoint_weight=0.3, kp_q=20.0, ki_q=60.0)
+
+
+@dataclass(frozen=True)
+class INDIGains:
+    """Incremental NDI of the pitch rate with a PI theta loop (:mod:`baselines.indi`).
+
+    PLACEHOLDER
+    """
+
+    kp_theta: float = 10.0  # theta loop, (rad/s)/rad
+    ki_theta: float = 25.0  # theta integral, (rad/s)/(rad s)
+    setpoint_weight: float = 0.7  # the proportional term acts on b theta_c - theta
+    kp_q: float = 40.0  # pitch-rate loop, (rad/s^2)/(rad/s)
+    filter_frequency: float = 50.0  # w_f of the synchronised filters, rad/s
+    filter_damping: float = 0.7  # zeta_f
+
+    def __post_init__(self) -> None:
+        _check_nonnegative(self, "ki_theta")
+        _check_positive(self, "kp_theta", "kp_q", "filter_frequency", "filter_damping")
+        if not (0.0 <= self.setpoint_weight <= 1.0):
+            raise ValueError(
+                f"INDIGains.setpoint_weight must be in [0, 1], got {self.setpoint_weight!r}"
+            )
+
+    @classmethod
+    def for_design(cls, design: DesignModel) -> INDIGains:
+        """The defaults for the instant elevator, :data:`INDI_ACTUATED` where the design model
+        has a servo or a delay; the loop bandwidths scaled by :func:`bandwidth_scale`."""
+        base = INDI_ACTUATED if _actuated(design) else cls()
+        c = bandwidth_scale(design.dt)
+        return dataclasses.replace(
+            base, kp_theta=base.kp_theta * c, ki_theta=base.ki_theta * c * c,
+            kp_q=base.kp_q * c, filter_frequency=base.filter_frequency * c,
+        )  # fmt: skip
+
+
+#: INDI where the design model has a servo or a delay. PLACEHOLDER
+INDI_ACTUATED = INDIGains(kp_theta=4.0, ki_theta=4.0, setpoint_weight=0.7, kp_q=15.0,
+                          filter_frequency=40.0)  # fmt: skip

@@ -18,6 +18,19 @@ command saturates and integrating would push it further into the limit (the inne
 on the sign of its own contribution, the outer one on the sign its contribution reaches the
 elevator with). The setpoint weight ``b`` keeps the integrator's zero from causing overshoot.
 
+With a servo or a measurement delay in the design model (the actuated tasks) the loops are
+slower (:meth:`baselines.gains.PIDGains.for_design`) and the anti-windup is rate-aware: the
+command the servo can follow is within its linear range of the deflection, ``|u - delta| <=
+R / g`` (beyond it the servo moves at its rate limit ``R`` whatever the command,
+:mod:`hfv_gym.actuator`). With the measured deflection ``delta_m`` (``d`` steps old, so the
+deflection may have moved ``d R dt`` since) the command is limited to::
+
+    delta_m - (R / g + d R dt)  <=  u  <=  delta_m + (R / g + d R dt),    |u| <= L
+
+and both integrators are frozen, as above, where the unlimited command lies outside that band
+and integrating pushes it further out (back-calculation would need a tracking gain; conditional
+integration needs none and is what the instant-elevator design does at the position limit).
+
 Measured by the quick suite (``hfv-bench run --quick``, ``pitch-hybrid`` seeds 0-7): median theta
 IAE 0.0089 rad s, 2 % settling 0.17 s, overshoot 0.8 %: the outer integrator rejects the
 unmatched theta disturbance only slowly.
@@ -39,6 +52,15 @@ class CascadedPID(Controller):
     def __init__(self, design: DesignModel, gains: PIDGains | None = None) -> None:
         super().__init__(design)
         self.gains = gains if gains is not None else PIDGains.for_design(design)
+        self.band = None
+        if self.actuated:
+            servo = design.actuator
+            if servo.ideal:  # a delay alone: the position limit is the only one
+                self.band = float("inf")
+            else:
+                rate = float(servo.rate_limit)
+                delay = design.sensor_delay_steps
+                self.band = rate / float(servo.rate_gain) + delay * rate * self.dt
 
     def _fresh(self, sig: Signals, xp) -> list:
         return [0.0, 0.0]
@@ -52,6 +74,8 @@ class CascadedPID(Controller):
         e_q = q_cmd - q
         B_q = self.model.B.at(sig.dS)[1]
         delta_e = (g.kp_q * e_q + g.ki_q * int_q) / B_q
+        if self.band is not None:
+            return self._limited(delta_e, sig, e_theta, e_q, B_q, int_theta, int_q, xp)
         saturated = abs(delta_e) >= self.elevator_limit
         # sign with which each integrator's growth reaches the elevator
         push_q = g.ki_q * e_q / B_q
@@ -61,6 +85,19 @@ class CascadedPID(Controller):
             saturated & (push_theta * delta_e > 0), int_theta, int_theta + self.dt * e_theta
         )
         return delta_e, [int_theta, int_q]
+
+    def _limited(self, delta_e, sig, e_theta, e_q, B_q, int_theta, int_q, xp):
+        """The rate-aware limit and conditional integration of the module docstring."""
+        g, lim = self.gains, self.elevator_limit
+        lo = xp.clip(sig.elevator - self.band, -lim, lim)
+        hi = xp.clip(sig.elevator + self.band, -lim, lim)
+        u = xp.clip(delta_e, lo, hi)
+        excess = delta_e - u  # > 0: the command is above what the servo can follow
+        push_q = g.ki_q * e_q / B_q
+        push_theta = g.kp_q * g.ki_theta * e_theta / B_q
+        int_q = xp.where(push_q * excess > 0, int_q, int_q + self.dt * e_q)
+        int_theta = xp.where(push_theta * excess > 0, int_theta, int_theta + self.dt * e_theta)
+        return u, [int_theta, int_q]
 
     def diagnostics(self, state):
         if state is None:

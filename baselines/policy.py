@@ -1,7 +1,8 @@
 """The one interface every controller in ``baselines`` implements: stable-baselines3's ``predict``.
 
 ``predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)``
-takes one observation ``(17,)`` or a batch ``(n, 17)`` (layout of :mod:`hfv_gym.observation`)
+takes one observation ``(18,)`` or a batch ``(n, 18)`` (HFV-v1; HFV-v0's 17 entries work too; layout
+of :mod:`hfv_gym.observation`)
 and returns the normalised elevator command, float32 ``(1,)`` or ``(n, 1)`` in ``[-1, 1]``
 (``delta_e / elevator_limit``, clipped). A controller with memory (observer, adaptive
 parameters, integrators) keeps it per environment in ``state``, a float64 array ``(n, k)`` like
@@ -28,21 +29,24 @@ import numpy as np
 from baselines.backend import Scalar, Vector
 from baselines.model import NominalModel
 from hfv_gym import DesignModel
-from hfv_gym.observation import N_OBS, RAD_TO_DEG
+from hfv_gym.observation import N_OBS, OBSERVATION_V0_LABELS, RAD_TO_DEG
 
 DEG_TO_RAD = 1.0 / RAD_TO_DEG
+#: The observation widths a controller takes: HFV-v1's and HFV-v0's (no deflection sensor).
+OBS_WIDTHS = (N_OBS, len(OBSERVATION_V0_LABELS))
 
 
 class Signals:
     """What a controller reads from an observation, in SI units: floats or ``(n,)`` columns."""
 
-    __slots__ = ("x", "x_c", "dS", "elevator_prev")
+    __slots__ = ("x", "x_c", "dS", "elevator_prev", "elevator")
 
-    def __init__(self, x, x_c, dS, elevator_prev) -> None:
-        self.x = x  # (alpha, q, theta): rad, rad/s, rad
+    def __init__(self, x, x_c, dS, elevator_prev, elevator) -> None:
+        self.x = x  # (alpha, q, theta): rad, rad/s, rad (sensor_delay_steps old)
         self.x_c = x_c  # references (alpha_c, q_c, theta_c)
         self.dS = dS  # area change, m^2
-        self.elevator_prev = elevator_prev  # deflection applied over the last step, rad
+        self.elevator_prev = elevator_prev  # the last command after the limits, rad
+        self.elevator = elevator  # measured deflection, rad (v0: the last command)
 
 
 class Controller:
@@ -67,6 +71,9 @@ class Controller:
         self._dS_max = float(design.params.dS_max)
         rate = design.elevator_rate_limit
         self._rate_step = None if rate is None else float(rate) * self.dt
+        #: The design has a servo or a measurement delay: the controllers built for them use it;
+        #: without either every controller is the one designed for the paper's instant elevator.
+        self.actuated = not design.actuator.ideal or design.sensor_delay_steps > 0
 
     @property
     def state_size(self) -> int:
@@ -84,13 +91,13 @@ class Controller:
         """Elevator command for ``observation``; see the module docstring. ``deterministic`` is
         accepted for the protocol and ignored (every controller here is deterministic)."""
         obs = np.asarray(observation, dtype=float)
-        if obs.shape == (N_OBS,):
+        if obs.ndim == 1 and obs.shape[0] in OBS_WIDTHS:
             return self._predict_one(obs, state, episode_start)
         m = self.design.decode(obs)  # raises ValueError for a bad shape or a non-finite entry
         n = m.x.shape[0]
         sig = Signals(
             (m.x[:, 0], m.x[:, 1], m.x[:, 2]), (m.x_c[:, 0], m.x_c[:, 1], m.x_c[:, 2]),
-            m.dS, m.elevator_prev,
+            m.dS, m.elevator_prev, m.elevator,
         )  # fmt: skip
         k = self.state_size
         if k:
@@ -129,6 +136,7 @@ class Controller:
         sig = Signals(
             (v[0] * d, v[1] * d, v[2] * d), (v[3] * d, v[4] * d, v[5] * d),
             v[12] * self._dS_max, v[13] * self.elevator_limit,
+            (v[17] if len(v) == N_OBS else v[13]) * self.elevator_limit,
         )  # fmt: skip
         k = self.state_size
         if k:
@@ -146,13 +154,13 @@ class Controller:
         return (action, np.array([columns], dtype=float)) if k else (action, None)
 
     def initial_state(self, observation: np.ndarray) -> np.ndarray | None:
-        """The fresh state ``(n, k)`` for first observations ``(17,)`` or ``(n, 17)``."""
+        """The fresh state ``(n, k)`` for first observations ``(18,)`` or ``(n, 18)`` (or v0's 17)."""
         if not self.state_size:
             return None
         m = self.design.decode(np.atleast_2d(np.asarray(observation, dtype=float)))
         sig = Signals(
             tuple(m.x[:, i] for i in range(3)), tuple(m.x_c[:, i] for i in range(3)),
-            m.dS, m.elevator_prev,
+            m.dS, m.elevator_prev, m.elevator,
         )  # fmt: skip
         out = np.empty((m.x.shape[0], self.state_size))
         for j, c in enumerate(self._fresh(sig, Vector)):

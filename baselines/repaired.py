@@ -56,6 +56,7 @@ from baselines.backend import mat_vec
 from baselines.gains import REPAIR_ADAPTATION, AdaptiveGains, NDIGains, RepairGains
 from baselines.model import NominalModel
 from baselines.policy import Controller, Signals
+from baselines.servo import DelayPredictor, ServoModel
 from hfv_gym import DesignModel
 
 CHANNELS = ("alpha", "q", "theta")
@@ -158,14 +159,32 @@ class RepairedHybridNDI(Controller):
         self.omega0 = float(g.omega)
         self.omega_hvs = float(g.omega_hvs)
         self.two_zeta = 2.0 * float(g.zeta)
+        if self.actuated:
+            if self.mrac is not None:
+                raise ValueError("RepairGains: the actuated design runs without the adaptation "
+                                 "(adapt=False; the observer absorbs the inertia error)")
+            self.delay = int(design.sensor_delay_steps)
+            self.servo = None if design.actuator.ideal else ServoModel(design)
+            self.predictor = DelayPredictor(self.model, self.servo)
+            servo_labels = ("delta_est", "rate_est") if self.servo is not None else ()
+            hist = tuple(f"u_minus_{self.delay - i + 1}" for i in range(self.delay))
+            self.state_labels = labels + servo_labels + hist + ("theta_r", "thetadot_r")
+            self.omega_r = float(g.reference_omega)
+            self.two_zeta_r = 2.0 * float(g.reference_zeta)
 
     def _fresh(self, sig: Signals, xp) -> list:
         columns = self.observer.fresh(sig.x)
+        if self.actuated:
+            zero = 0.0 * sig.elevator
+            servo = [sig.elevator, zero] if self.servo is not None else []
+            return columns + servo + [zero] * self.delay + [sig.x[2], zero]
         if self.mrac is not None:
             columns += self.mrac.fresh(sig.x)
         return columns
 
     def _step(self, sig: Signals, columns: list, xp):
+        if self.actuated:
+            return self._step_actuated(sig, columns, xp)
         model = self.model
         x, dS = sig.x, sig.dS
         n_obs = self._n_obs
@@ -188,6 +207,55 @@ class RepairedHybridNDI(Controller):
             u_eff = (self.applied_deflection(delta_e, sig, xp) - feedback) / theta2
             tail = self.mrac.finish(x, e1, theta1, theta2, u_eff, dS, d_hat)
         return delta_e, self.observer.finish(x, s, w, d_hat, d_hat_dot, u_eff, dS) + tail
+
+    def _step_actuated(self, sig: Signals, columns: list, xp):
+        """The law for a servo and a delay: see "The actuated design" in the module docstring."""
+        model, d, dS = self.model, self.delay, sig.dS
+        n_obs = self._n_obs
+        j = n_obs + (2 if self.servo is not None else 0)
+        commands = list(columns[j : j + d]) + [sig.elevator_prev]  # u_{k-d-1} .. u_{k-1}
+        theta_r, thetadot_r = columns[j + d], columns[j + d + 1]
+        x_m = sig.x  # measured, d steps old
+        d_hat, d_hat_dot, s, w = self.observer.update(columns, x_m, dS, xp)
+        if self.servo is not None:  # the servo when x was measured
+            delta_p, rate_p, _ = self.servo.step(columns[n_obs], columns[n_obs + 1], commands[0],
+                                                 xp)  # fmt: skip
+            delta, rate = self.servo.correct(delta_p, rate_p, sig.elevator)
+        else:
+            delta, rate = commands[-1], 0.0 * commands[-1]
+        x, delta_now, rate_now = self.predictor.predict(x_m, delta, rate, commands[1:], d_hat, dS,
+                                                        xp)  # fmt: skip
+        A = model.A.at(dS)
+        B = model.B.at(dS)
+        A_q_x = A[3] * x[0] + A[4] * x[1] + A[5] * x[2]
+        omega = self.omega0 + self.omega_hvs * dS  # harmonic gain
+        # the hedged reference model and the tracking law around it
+        nu_r = self.omega_r**2 * (sig.x_c[2] - theta_r) - self.two_zeta_r * self.omega_r * thetadot_r
+        theta_rate = x[1] + d_hat[2]
+        nu = (nu_r - self.two_zeta * omega * (theta_rate - thetadot_r)
+              - omega * omega * (x[2] - theta_r))  # fmt: skip
+        u_des = (nu - A_q_x - d_hat[1] - d_hat_dot[2]) / B[1]
+        lim = self.elevator_limit
+        if self.servo is not None:  # what the servo can follow, and what it will give
+            band = self.servo.linear_range
+            u = xp.clip(u_des, xp.clip(delta_now - band, -lim, lim),
+                        xp.clip(delta_now + band, -lim, lim))  # fmt: skip
+            _, _, ubar = self.servo.step(delta_now, rate_now, u, xp)
+        else:
+            u = xp.clip(u_des, -lim, lim)
+            ubar = u
+        nu_h = B[1] * (u_des - ubar)  # pseudo-control hedge: the acceleration not delivered
+        thetadot_r = thetadot_r + self.dt * (nu_r - nu_h)
+        theta_r = theta_r + self.dt * thetadot_r
+        # the observer's input over the step after the measurement: the servo's mean deflection
+        first = commands[1] if d > 0 else u
+        if self.servo is not None:
+            _, _, u_obs = self.servo.step(delta, rate, first, xp)
+            servo_cols = [delta, rate]
+        else:
+            u_obs, servo_cols = first, []
+        block = self.observer.finish(x_m, s, w, d_hat, d_hat_dot, u_obs, dS)
+        return u, block + servo_cols + commands[1:] + [theta_r, thetadot_r]
 
     def diagnostics(self, state):
         if state is None:
