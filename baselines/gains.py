@@ -223,7 +223,7 @@ class RepairGains:
     observer_boundary_layer: tuple[float, float, float] = (1.0, 1.0, 1.0)  # units of s
     adapt: bool = True  # passive adaptive compensation of the inertia on
     # the actuated design only (a servo or a delay): the hedged reference model of theta
-    reference_omega: float = 8.0  # natural frequency, rad/s
+    reference_omega: float = 10.0  # natural frequency, rad/s
     reference_zeta: float = 1.0  # damping ratio
 
     def __post_init__(self) -> None:
@@ -253,9 +253,15 @@ class RepairGains:
         )
 
 
-#: The repair where the design model has a servo or a delay. PLACEHOLDER
+#: The repair where the design model has a servo or a delay (:mod:`baselines.repaired`, "The
+#: actuated design"): the adaptation off (it added nothing on the instant elevator, and its
+#: reference model would need the servo too), the tracking loop slowed from 35 to 15 rad/s and a
+#: hedged reference model of 10 rad/s. Chosen on validation seeds (``pitch-actuated``, seeds
+#: 90000-90007) from omega 10, 15, 20 and a reference model of 6, 10, 14 rad/s: the reference
+#: model sets the IAE (6: 0.028 rad s, 10: 0.015-0.017, 14: 0.013 with 15 % overshoot), omega
+#: barely (0.0167, 0.0155, 0.0151 at 10 rad/s); 15 keeps a margin for slower servos.
 REPAIR_ACTUATED = RepairGains(omega=15.0, omega_hvs=15.0 / S_REF, adapt=False,
-                              reference_omega=8.0)  # fmt: skip
+                              reference_omega=10.0)  # fmt: skip
 
 
 #: The repair's adaptation: the printed R gains with a dead zone against sensor noise and a
@@ -375,14 +381,18 @@ PID_ACTUATED = PIDGains(kp_theta=8.0, ki_theta=25.0, setpoint_weight=0.3, kp_q=2
 class INDIGains:
     """Incremental NDI of the pitch rate with a PI theta loop (:mod:`baselines.indi`).
 
-    PLACEHOLDER
+    The defaults are for the instant elevator; they were chosen on validation seeds
+    (``pitch-hybrid``, seeds 90000-90007) from a grid of eight (kp_theta 20, 30; ki_theta 100,
+    300; kp_q 80, 120; w_f 80): median theta IAE 0.0056 rad s, overshoot 5 % (ki_theta = 100:
+    0.012-0.013 with 1-2 %). The filter at 80 rad/s sits above the pitch-rate loop, so its lag
+    is a small part of the loop's.
     """
 
-    kp_theta: float = 10.0  # theta loop, (rad/s)/rad
-    ki_theta: float = 25.0  # theta integral, (rad/s)/(rad s)
+    kp_theta: float = 30.0  # theta loop, (rad/s)/rad
+    ki_theta: float = 300.0  # theta integral, (rad/s)/(rad s)
     setpoint_weight: float = 0.7  # the proportional term acts on b theta_c - theta
-    kp_q: float = 40.0  # pitch-rate loop, (rad/s^2)/(rad/s)
-    filter_frequency: float = 50.0  # w_f of the synchronised filters, rad/s
+    kp_q: float = 120.0  # pitch-rate loop, (rad/s^2)/(rad/s)
+    filter_frequency: float = 80.0  # w_f of the synchronised filters, rad/s
     filter_damping: float = 0.7  # zeta_f
 
     def __post_init__(self) -> None:
@@ -405,6 +415,11 @@ class INDIGains:
         )  # fmt: skip
 
 
-#: INDI where the design model has a servo or a delay. PLACEHOLDER
-INDI_ACTUATED = INDIGains(kp_theta=4.0, ki_theta=4.0, setpoint_weight=0.7, kp_q=15.0,
-                          filter_frequency=40.0)  # fmt: skip
+#: INDI where the design model has a servo or a delay. Chosen on validation seeds
+#: (``pitch-actuated``, seeds 90000-90007) from 24 settings: the pitch-rate loop is the limit
+#: (kp_q = 40 loses every episode, 25 some with kp_theta = 12); at kp_q = 22, kp_theta = 8 the
+#: integral 15 gives 0.068 rad s with 8 % overshoot and no oscillation on any seed, 30 gives
+#: 0.042 with 21 % and, at kp_q = 18, a lightly damped oscillation on one seed (IAE 0.9): the
+#: smaller integral is kept for its margin. The filter frequency (30 or 60 rad/s) hardly matters.
+INDI_ACTUATED = INDIGains(kp_theta=8.0, ki_theta=15.0, setpoint_weight=0.3, kp_q=22.0,
+                          filter_frequency=60.0)  # fmt: skip

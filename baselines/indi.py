@@ -71,8 +71,10 @@ class IncrementalNDI(Controller):
         self.gains = gains if gains is not None else INDIGains.for_design(design)
         g = self.gains
         self.F = filter_map(float(g.filter_frequency), float(g.filter_damping), self.dt)
-        if not (np.abs(np.linalg.eigvals(np.array([[self.F[0], self.F[1]],
-                                                   [self.F[3], self.F[4]]]))) < 1).all():
+        if not (
+            np.abs(np.linalg.eigvals(np.array([[self.F[0], self.F[1]], [self.F[3], self.F[4]]])))
+            < 1
+        ).all():
             raise ValueError(f"INDIGains: the filter is not stable at dt={self.dt}")  # fmt: skip
         servo = design.actuator
         if servo.ideal:

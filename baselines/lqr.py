@@ -23,6 +23,22 @@ command of a 3.27 deg step still meets the 10 deg limit for a step or two, which
 handles. Measured by the quick suite (``hfv-bench run --quick``: ``pitch-hybrid``, seeds 0-7,
 medians in its ``report.md``): theta IAE 0.00394 rad s, 2 % settling 0.17 s, overshoot 0.24 %,
 steady-state error 1.0e-4 rad.
+The actuated design. Where the design model has a servo or a measurement delay
+(``sensor_delay_steps = d``), the LQR is designed on the plant augmented with the nominal servo
+(``design.actuated_model``, discretised by ZOH at ``dt``), ``d`` delay states holding the commands
+sent since the measurement, and the integral of the measured theta error
+(:func:`actuated_augmented_model`); ``control.dlqr`` with ``Q`` on theta and the integral and
+``R`` on the command (:data:`baselines.gains.LQR_ACTUATED`), scheduled on dS as above. Every state
+of that design is measured or remembered (the plant and the deflection ``d`` steps old, from the
+observation; the commands, from ``elevator_prev`` of the last ``d`` steps) except the servo's rate:
+:class:`baselines.servo.ServoModel` predicts the servo's state from its last estimate and the
+command, with its rate and position limits, and corrects the rate by the measured deflection
+(deadbeat on the unsaturated model). So the delay is compensated by the design itself (the delay
+states make it a predictor), no separate observer of the plant is needed. The integrator is
+frozen where the command lies beyond the servo's linear range of its predicted deflection
+(where the servo runs at its rate limit) or at the position limit, and integrating pushes it
+further out. Measured (``docs/baselines.md``): no lost episode of ``pitch-actuated`` seeds 0-49.
+
 python-control is needed to build the controller (``pip install hfv-gym[bench]``), not to run it.
 """
 

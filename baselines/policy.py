@@ -154,7 +154,7 @@ class Controller:
         return (action, np.array([columns], dtype=float)) if k else (action, None)
 
     def initial_state(self, observation: np.ndarray) -> np.ndarray | None:
-        """The fresh state ``(n, k)`` for first observations ``(18,)`` or ``(n, 18)`` (or v0's 17)."""
+        """The fresh state ``(n, k)`` for first observations ``(18,)`` or ``(n, 18)`` (v0: 17)."""
         if not self.state_size:
             return None
         m = self.design.decode(np.atleast_2d(np.asarray(observation, dtype=float)))

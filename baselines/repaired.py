@@ -45,6 +45,34 @@ With the printed adaptation speed (as in the adaptive NDI) transients drove Thet
 variation on ``heldout`` rose 2.6 times; the repair therefore runs the same laws slowly
 (``baselines.gains.REPAIR_ADAPTATION``), which changes the IAE by under 1 %
 (``tests/test_baselines_behaviour.py``). ``RepairGains(adapt=False)`` switches it off.
+
+The actuated design (a servo or a measurement delay in the design model). The inversion as it
+stands asks the servo for a deflection at once and acts on a state ``d`` steps old; both would
+lose the loop. So, with the gains of :data:`baselines.gains.REPAIR_ACTUATED`:
+
+1. Prediction. The observer runs on the measurement's time base: its residual compares the
+   measured ``x_{k-d}`` with the nominal prediction from ``x_{k-d-1}``, driven by the servo
+   model's mean deflection over that step (:class:`baselines.servo.ServoModel`, its state
+   corrected by the measured deflection). The state now, ``x_k``, is predicted from ``x_{k-d}``
+   through the ``d`` commands sent since, the disturbance estimate held
+   (:class:`baselines.servo.DelayPredictor`). The law acts on ``x_k``.
+2. Pseudo-control hedging (Johnson and Calise, "Limited authority adaptive flight control for
+   reusable launch vehicles", JGCD 26(6), 2003). Theta follows a second-order reference model
+   ``theta_r`` (``reference_omega``, ``reference_zeta``) and the tracking law acts on the error to
+   it::
+
+       nu_r  = w_r^2 (theta_c - theta_r) - 2 zeta_r w_r thetadot_r
+       nu    = nu_r - k1 (q + d_hat_3 - thetadot_r) - k0 (theta - theta_r)
+       u_des = (nu - A_q x - d_hat_2 - d_hat_3dot) / B_q
+       u     = u_des limited to the servo's linear range of its predicted deflection and to +-L
+       nu_h  = B_q (u_des - ubar),  ubar the servo model's mean deflection over the step under u
+       thetadot_r <- thetadot_r + dt (nu_r - nu_h),   theta_r <- theta_r + dt thetadot_r
+
+   The hedge ``nu_h`` is the pitch acceleration asked for and not delivered (servo lag, rate and
+   position limits): the reference model is held back by it, so the tracking error does not see
+   what the servo cannot give, and the inversion never demands it again and again.
+3. The adaptation is off (``adapt=False``): it added nothing on the instant elevator (above),
+   and its reference model would need the servo too; the observer absorbs the inertia error.
 """
 
 from __future__ import annotations
@@ -161,8 +189,10 @@ class RepairedHybridNDI(Controller):
         self.two_zeta = 2.0 * float(g.zeta)
         if self.actuated:
             if self.mrac is not None:
-                raise ValueError("RepairGains: the actuated design runs without the adaptation "
-                                 "(adapt=False; the observer absorbs the inertia error)")
+                raise ValueError(
+                    "RepairGains: the actuated design runs without the adaptation "
+                    "(adapt=False; the observer absorbs the inertia error)"
+                )
             self.delay = int(design.sensor_delay_steps)
             self.servo = None if design.actuator.ideal else ServoModel(design)
             self.predictor = DelayPredictor(self.model, self.servo)
@@ -230,7 +260,8 @@ class RepairedHybridNDI(Controller):
         A_q_x = A[3] * x[0] + A[4] * x[1] + A[5] * x[2]
         omega = self.omega0 + self.omega_hvs * dS  # harmonic gain
         # the hedged reference model and the tracking law around it
-        nu_r = self.omega_r**2 * (sig.x_c[2] - theta_r) - self.two_zeta_r * self.omega_r * thetadot_r
+        w_r = self.omega_r
+        nu_r = w_r * w_r * (sig.x_c[2] - theta_r) - self.two_zeta_r * w_r * thetadot_r
         theta_rate = x[1] + d_hat[2]
         nu = (nu_r - self.two_zeta * omega * (theta_rate - thetadot_r)
               - omega * omega * (x[2] - theta_r))  # fmt: skip

@@ -31,7 +31,7 @@ def observations():
 def test_registry_names_classes_and_labels():
     assert NAMES == [
         "ndi-nominal", "ndi-adaptive", "ndi-smo", "ndi-hybrid",
-        "repaired-hybrid-ndi", "lqr-integral", "pid-cascade",
+        "repaired-hybrid-ndi", "lqr-integral", "pid-cascade", "indi",
     ]  # fmt: skip
     for name, cls in CONTROLLERS.items():
         expected = name + " (repair)" if name == "repaired-hybrid-ndi" else name

@@ -37,7 +37,7 @@ CONDITIONS = {
     "dt0.05": {"dt": 0.05},
 }
 LITERAL = ("ndi-nominal", "ndi-adaptive", "ndi-smo", "ndi-hybrid")
-FEASIBLE = ("repaired-hybrid-ndi", "lqr-integral", "pid-cascade")
+FEASIBLE = ("repaired-hybrid-ndi", "lqr-integral", "pid-cascade", "indi")
 THETA_BOUND = 0.02  # rad
 EPISODE = 3.0  # s of simulated time
 TAIL = 0.5  # s over which the theta error is bounded
