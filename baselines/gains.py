@@ -382,10 +382,11 @@ class INDIGains:
     """Incremental NDI of the pitch rate with a PI theta loop (:mod:`baselines.indi`).
 
     The defaults are for the instant elevator; they were chosen on validation seeds
-    (``pitch-hybrid``, seeds 90000-90007) from a grid of eight (kp_theta 20, 30; ki_theta 100,
-    300; kp_q 80, 120; w_f 80): median theta IAE 0.0056 rad s, overshoot 5 % (ki_theta = 100:
-    0.012-0.013 with 1-2 %). The filter at 80 rad/s sits above the pitch-rate loop, so its lag
-    is a small part of the loop's.
+    (``pitch-hybrid``, seeds 90000-90007) from a grid (kp_theta 20, 30; ki_theta 100, 300;
+    kp_q 80, 120; w_f 80; the feedforward of the measured ``thetadot - q`` off or on): median
+    theta IAE 0.0025 rad s with the feedforward, overshoot 3 % (without it 0.0056 with 5 %;
+    ki_theta = 100: 0.0056 with 0.03 %). The filter at 80 rad/s sits above the pitch-rate loop,
+    so its lag is a small part of the loop's.
     """
 
     kp_theta: float = 30.0  # theta loop, (rad/s)/rad
@@ -394,9 +395,10 @@ class INDIGains:
     kp_q: float = 120.0  # pitch-rate loop, (rad/s^2)/(rad/s)
     filter_frequency: float = 80.0  # w_f of the synchronised filters, rad/s
     filter_damping: float = 0.7  # zeta_f
+    d3_feedforward: float = 1.0  # weight of the measured thetadot - q in q_ref (0: off)
 
     def __post_init__(self) -> None:
-        _check_nonnegative(self, "ki_theta")
+        _check_nonnegative(self, "ki_theta", "d3_feedforward")
         _check_positive(self, "kp_theta", "kp_q", "filter_frequency", "filter_damping")
         if not (0.0 <= self.setpoint_weight <= 1.0):
             raise ValueError(
@@ -416,10 +418,12 @@ class INDIGains:
 
 
 #: INDI where the design model has a servo or a delay. Chosen on validation seeds
-#: (``pitch-actuated``, seeds 90000-90007) from 24 settings: the pitch-rate loop is the limit
-#: (kp_q = 40 loses every episode, 25 some with kp_theta = 12); at kp_q = 22, kp_theta = 8 the
-#: integral 15 gives 0.068 rad s with 8 % overshoot and no oscillation on any seed, 30 gives
-#: 0.042 with 21 % and, at kp_q = 18, a lightly damped oscillation on one seed (IAE 0.9): the
-#: smaller integral is kept for its margin. The filter frequency (30 or 60 rad/s) hardly matters.
-INDI_ACTUATED = INDIGains(kp_theta=8.0, ki_theta=15.0, setpoint_weight=0.3, kp_q=22.0,
+#: (``pitch-actuated`` seeds 90000-90007, then ``train-actuated`` seeds 90000-90015) from about
+#: 40 settings: the pitch-rate loop is the limit (kp_q = 40 loses every ``pitch-actuated``
+#: episode); the feedforward of the measured ``thetadot - q`` takes the IAE from 0.068 to 0.025
+#: (kp_theta 8, ki_theta 15); kp_theta = 8 then loses 1-2 of 16 ``train-actuated`` episodes
+#: (its slow servo and two-step delay draws), 5 none: 0.019 rad s on ``pitch-actuated`` (3 %
+#: overshoot) and 0.043 on ``train-actuated``. The filter frequency (30 or 60 rad/s) hardly
+#: matters.
+INDI_ACTUATED = INDIGains(kp_theta=5.0, ki_theta=15.0, setpoint_weight=0.3, kp_q=22.0,
                           filter_frequency=60.0)  # fmt: skip

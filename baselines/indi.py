@@ -23,10 +23,15 @@ deflection sensor, or none needed) the deflection is the last command (``elevato
 to the observation's ``elevator`` there).
 
 The virtual control is a cascade on theta, whose rate ``thetadot = q + d_3`` the elevator does
-not reach directly (``d_3``, unmatched, needs the integral)::
+not reach directly. In the same sensor-based spirit the unmatched ``d_3`` is measured, not
+modelled: ``d_hat_3 = thetadot_f - q_f``, the filtered derivative of the measured theta less the
+filtered pitch rate (the same filter again, so the two are synchronised), is subtracted from the
+pitch-rate reference; the integral takes what is left::
 
-    q_ref = kp_theta (b theta_c - theta) + ki_theta int (theta_c - theta) dt
+    q_ref = kp_theta (b theta_c - theta) + ki_theta int (theta_c - theta) dt - c_3 d_hat_3
     nu    = kp_q (q_ref - q)
+
+(``c_3 = d3_feedforward``, 1; 0 leaves the integral alone against ``d_3``.)
 
 Limits. The command is kept where the servo can follow it (:mod:`baselines.pid`'s band: the
 position limit and, with a servo, the linear range ``R / g`` of the measured deflection, widened
@@ -35,7 +40,7 @@ starts from the measured deflection every step), the theta integrator is frozen 
 unlimited command lies outside the band and integrating pushes it further out.
 
 Gains (:class:`baselines.gains.INDIGains`): one set for the instant elevator, a slower one where
-the design model has a servo or a delay.
+the design model has a servo or a delay (figures in ``docs/baselines.md``).
 """
 
 from __future__ import annotations
@@ -64,7 +69,8 @@ class IncrementalNDI(Controller):
     """INDI of the pitch rate with a PI theta loop (module docstring)."""
 
     label = "indi"
-    state_labels = ("q_f", "qdot_f", "delta_f", "deltadot_f", "int_theta")
+    state_labels = ("q_f", "qdot_f", "delta_f", "deltadot_f", "int_theta", "theta_f",
+                    "thetadot_f")  # fmt: skip
 
     def __init__(self, design: DesignModel, gains: INDIGains | None = None) -> None:
         super().__init__(design)
@@ -87,7 +93,8 @@ class IncrementalNDI(Controller):
 
     def _fresh(self, sig: Signals, xp) -> list:
         delta = sig.elevator_prev if self._use_command else sig.elevator
-        return [sig.x[1], 0.0 * sig.x[1], delta, 0.0 * delta, 0.0 * sig.x[1]]
+        zero = 0.0 * sig.x[1]
+        return [sig.x[1], zero, delta, zero, zero, sig.x[2], zero]
 
     def _filter(self, y, ydot, u):
         F = self.F
@@ -95,13 +102,16 @@ class IncrementalNDI(Controller):
 
     def _step(self, sig: Signals, columns: list, xp):
         g, lim = self.gains, self.elevator_limit
-        q_f, qdot_f, delta_f, deltadot_f, int_theta = columns
+        q_f, qdot_f, delta_f, deltadot_f, int_theta, theta_f, thetadot_f = columns
         q, theta, theta_c = sig.x[1], sig.x[2], sig.x_c[2]
         delta_m = sig.elevator_prev if self._use_command else sig.elevator
         q_f, qdot_f = self._filter(q_f, qdot_f, q)
         delta_f, deltadot_f = self._filter(delta_f, deltadot_f, delta_m)
+        theta_f, thetadot_f = self._filter(theta_f, thetadot_f, theta)
+        d3_hat = g.d3_feedforward * (thetadot_f - q_f)  # thetadot - q: the unmatched d_3
         e_theta = theta_c - theta
-        q_ref = g.kp_theta * (g.setpoint_weight * theta_c - theta) + g.ki_theta * int_theta
+        q_ref = (g.kp_theta * (g.setpoint_weight * theta_c - theta) + g.ki_theta * int_theta
+                 - d3_hat)  # fmt: skip
         nu = g.kp_q * (q_ref - q)
         M_delta = self.model.B.at(sig.dS)[1]
         delta_c = delta_f + (nu - qdot_f) / M_delta  # the increment law
@@ -110,7 +120,7 @@ class IncrementalNDI(Controller):
         u = xp.clip(delta_c, lo, hi)
         push = g.kp_q * g.ki_theta * e_theta / M_delta  # sign with which int_theta reaches u
         int_theta = xp.where(push * (delta_c - u) > 0, int_theta, int_theta + self.dt * e_theta)
-        return u, [q_f, qdot_f, delta_f, deltadot_f, int_theta]
+        return u, [q_f, qdot_f, delta_f, deltadot_f, int_theta, theta_f, thetadot_f]
 
     def diagnostics(self, state):
         if state is None:

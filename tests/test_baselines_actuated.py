@@ -123,19 +123,30 @@ def test_indi_increment_law_by_hand(actuated):
     q, theta, theta_c, delta = 0.02, 0.01, 0.05, 0.03
     obs = observation(actuated, q=q, theta=theta, theta_c=theta_c, elevator=delta,
                       elevator_prev=delta)  # fmt: skip
-    state = np.array([[0.015, 0.4, 0.025, 0.1, 0.002]])  # q_f, qdot_f, delta_f, deltadot_f, int
+    # q_f, qdot_f, delta_f, deltadot_f, int_theta, theta_f, thetadot_f
+    state = np.array([[0.015, 0.4, 0.025, 0.1, 0.002, 0.009, 0.03]])
     action, new = c.predict(obs, state=state)
     F = c.F
+    q_f = F[0] * 0.015 + F[1] * 0.4 + F[2] * q
     qdot_f = F[3] * 0.015 + F[4] * 0.4 + F[5] * q
     delta_f = F[0] * 0.025 + F[1] * 0.1 + F[2] * delta
-    nu = g.kp_q * (g.kp_theta * (g.setpoint_weight * theta_c - theta) + g.ki_theta * 0.002 - q)
+    thetadot_f = F[3] * 0.009 + F[4] * 0.03 + F[5] * theta
+    d3_hat = thetadot_f - q_f
+    q_ref = g.kp_theta * (g.setpoint_weight * theta_c - theta) + g.ki_theta * 0.002 - d3_hat
+    nu = g.kp_q * (q_ref - q)
     M_delta = c.model.B.at(0.0)[1]
     expected = delta_f + (nu - qdot_f) / M_delta
     assert abs(expected - delta) < c.band  # inside what the servo can follow: not limited
     assert action[0] == pytest.approx(expected / actuated.elevator_limit, rel=1e-6)
     assert new[0, 1] == pytest.approx(qdot_f) and new[0, 2] == pytest.approx(delta_f)
-    # INDI uses only M_delta: the same increment whatever A_q says (no model term in the law)
     assert new[0, 4] == pytest.approx(0.002 + actuated.dt * (theta_c - theta))
+    # the increment: a deflection measured higher by x gives a command higher by about x (the
+    # filter's share of the sample), whatever the model's A_q (the law never uses it)
+    obs2 = obs.copy()
+    obs2[17] += 0.01 / actuated.elevator_limit
+    action2, _ = c.predict(obs2, state=state)
+    shift = (action2[0] - action[0]) * actuated.elevator_limit
+    assert shift == pytest.approx(F[2] * 0.01, rel=1e-4)
 
 
 def test_indi_on_the_ideal_elevator_uses_the_last_command(ideal):
