@@ -5,12 +5,15 @@ hfv-bench run --policies ndi-hybrid,repaired-hybrid-ndi --workers 2 --out result
 hfv-bench run --scenario-file mine.yaml --policies lqr-integral --seeds 4   # a custom scenario
 hfv-bench run --ray local                  # the same units as Ray tasks
 hfv-bench perf --json perf.json            # the speed figures of every layer, one run
-hfv-bench report results/quick             # re-render report.md and figures, no re-run
+hfv-bench report results/quick             # re-render report.md, report.html and figures
+hfv-bench screenshot results/quick/report.html report.png   # the page in headless Chromium
+hfv-bench leaderboard add results/quick    # the run's rows into results/leaderboard.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as dt
 import hashlib
 import importlib
@@ -24,8 +27,14 @@ import sys
 import time
 from pathlib import Path
 
-from benchmarks.policies import check_names, make_policy, valid_names
-from benchmarks.runner import ResultStore, make_executor, make_units, run_units
+from benchmarks.policies import check_names, make_policy, plugin_of, valid_names
+from benchmarks.runner import (
+    ResultStore,
+    make_executor,
+    make_units,
+    run_units,
+    source_fingerprint,
+)
 from benchmarks.suite import SWEEPS, Suite, get_suite, scenario_suite
 from hfv_gym.core import design_model, make_config
 from hfv_gym.scenario_file import load_scenario
@@ -87,6 +96,20 @@ def chosen_suite(args) -> tuple[Suite, dict | None]:
     return scenario_suite(scenario, n_seeds), {"path": args.scenario_file, "sha256": digest}
 
 
+def plugin_provenance(policies) -> dict[str, dict]:
+    """Where each plugin policy of a run came from: its factory, distribution and version, and
+    the fingerprint of its source (:mod:`benchmarks.plugins`)."""
+    from benchmarks.plugins import fingerprint
+
+    out = {}
+    for name in policies:
+        plugin = plugin_of(name)
+        if plugin is not None:
+            out[name] = {"factory": plugin.value, "distribution": plugin.distribution,
+                         "version": plugin.version, "fingerprint": fingerprint(plugin)}  # fmt: skip
+    return out
+
+
 def cmd_run(args) -> int:
     import pandas as pd
 
@@ -141,10 +164,15 @@ def cmd_run(args) -> int:
         "suite": suite.name,
         "scenario_file": scenario_file,
         "config_hash": suite.config_hash(),
-        "source_fingerprint": units[0].code,
+        "source_fingerprint": source_fingerprint(),
+        "plugins": plugin_provenance(policies),
         "policies": policies,
         "scenarios": {
-            s.key: {"seeds": list(s.seeds), "description": s.scenario.description}
+            s.key: {
+                "seeds": list(s.seeds),
+                "description": s.scenario.description,
+                "constraints": dataclasses.asdict(s.scenario.constraints),
+            }
             for s in suite.scenarios
         },
         "seeds_summary": ", ".join(
@@ -161,7 +189,7 @@ def cmd_run(args) -> int:
                     if s.sweep == name
                 ],
             }
-            for name, (label, unit, _) in SWEEPS.items()
+            for name, (label, unit, *_) in SWEEPS.items()
             if any(s.sweep == name for s in suite.scenarios)
         ],
         "versions": versions(),
@@ -179,12 +207,44 @@ def cmd_run(args) -> int:
         "platform": platform.platform(),
     }
     atomic_write(out / "metadata.json", json.dumps(meta, indent=1).encode())
+    write_margins(out / "margins.csv", policies, margins_design(suite))
     print_headline(out, *report.render(out, log=lambda m: print(m, file=sys.stderr)))
     print(
         f"\n{len(units)} units, {meta['env_steps']} env steps, wall {wall:.1f} s; "
         f"report: {out / 'report.md'}"
     )
     return 0
+
+
+def margins_design(suite: Suite):
+    """The design model the margins are computed on: the headline scenario's (its tracked
+    channels decide what an NDI inverts), else the suite's first scenario's."""
+    from benchmarks.report import HEADLINE_SCENARIO
+
+    keys = suite.keys()
+    record = suite.get(HEADLINE_SCENARIO) if HEADLINE_SCENARIO in keys else suite.scenarios[0]
+    return record.key, design_model(make_config(record.scenario))
+
+
+def write_margins(path: Path, policies, where) -> None:
+    """``margins.csv``: every policy's stability margins at dS = -dS_max, 0, +dS_max
+    (:mod:`benchmarks.margins`). A policy that cannot be linearized gets a row saying why: the
+    run's results stand without it."""
+    import pandas as pd
+
+    from benchmarks.margins import margin_rows
+
+    scenario, design = where
+    rows = []
+    for name in policies:
+        try:
+            policy = make_policy(name, design)
+            rows += [dict(r, scenario=scenario) for r in margin_rows(name, policy, design)]
+        except Exception as err:  # noqa: BLE001 - one policy's failure must not hide the others
+            print(f"margins of {name}: not computed ({type(err).__name__}: {err})", file=sys.stderr)
+            error = f"{type(err).__name__}: {err}"
+            rows.append({"policy": name, "scenario": scenario, "error": error})
+    atomic_write(path, pd.DataFrame(rows).to_csv(index=False).encode())
 
 
 def print_headline(out: Path, summary, paired) -> None:
@@ -197,6 +257,13 @@ def print_headline(out: Path, summary, paired) -> None:
     headline = report.HEADLINE_SCENARIO if report.HEADLINE_SCENARIO in ran else ran[0]
     print(report.headline_table(summary, paired, headline))
     print()
+    if report.ACTUATED_SCENARIO in ran and headline != report.ACTUATED_SCENARIO:
+        print(report.headline_table(summary, paired, report.ACTUATED_SCENARIO))
+        print()
+        effect = report.actuator_effect(summary, headline)
+        if effect:
+            print(effect)
+            print()
     print(report.scenario_lines(summary, headline))
 
 
@@ -212,6 +279,7 @@ def cmd_report(args) -> int:
 
 PERF_SOURCES = (
     ("benchmarks.perf", "env_figures"),  # the environment (issue 2)
+    ("benchmarks.perf", "actuated_figures"),  # the servo's step beside the ideal one (issue 15)
     ("baselines.perf", "controller_latency_figures"),  # controllers
     ("agents.perf", "ppo_throughput_figures"),  # training
     ("benchmarks.view", "logging_figures"),  # rerun logging
@@ -277,6 +345,29 @@ def cmd_cost(args) -> int:
     return 0
 
 
+def cmd_screenshot(args) -> int:
+    from benchmarks.screenshot import screenshot
+
+    png = screenshot(args.page, args.png, args.width, args.height, args.browser)
+    print(f"wrote {png}", file=sys.stderr)
+    return 0
+
+
+def cmd_leaderboard(args) -> int:
+    from benchmarks import leaderboard
+
+    board = Path(args.board)
+    if args.action == "add":
+        if not args.folder:
+            raise ValueError("leaderboard add needs the results folder to add")
+        scenarios = _list(args.scenarios) or leaderboard.SCENARIOS
+        n = leaderboard.add(Path(args.folder), board, args.allow_dirty, scenarios)
+        print(f"added {n} rows of {args.folder} to {board}", file=sys.stderr)
+    else:
+        print(leaderboard.standings(board))
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hfv-bench", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -287,8 +378,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--suite", default="full", help="suite name: full or quick (default full)")
     run.add_argument(
         "--policies",
-        help="comma-separated policy names (default: every classical "
-        "controller and every shipped agent)",
+        help="comma-separated policy names, or module:factory for a policy factory that is not "
+        "installed (default: every classical controller, registered plugin and shipped agent)",
     )
     run.add_argument(
         "--scenarios", help="comma-separated scenario keys of the suite (default: all)"
@@ -327,6 +418,23 @@ def parser() -> argparse.ArgumentParser:
     rep.add_argument("folder", nargs="?", help="results folder (default results/quick)")
     rep.add_argument("--out", help="results folder (same as the positional argument)")
     rep.set_defaults(func=cmd_report, argv_list=None)
+    shot = sub.add_parser("screenshot", help="render a report.html to a PNG in headless Chromium")
+    shot.add_argument("page", help="the HTML page (e.g. results/quick/report.html)")
+    shot.add_argument("png", help="the PNG to write")
+    shot.add_argument("--width", type=int, default=1280, help="window width, px (default 1280)")
+    shot.add_argument("--height", type=int, default=1800, help="window height, px (default 1800)")
+    shot.add_argument("--browser", help="Chromium or Chrome binary (default: found on PATH)")
+    shot.set_defaults(func=cmd_screenshot)
+    board = sub.add_parser("leaderboard", help="add a run's rows to results/leaderboard.csv, or "
+                           "show its standings")  # fmt: skip
+    board.add_argument("action", choices=["add", "show"])
+    board.add_argument("folder", nargs="?", help="results folder of hfv-bench run (for add)")
+    board.add_argument("--board", default="results/leaderboard.csv",
+                       help="the leaderboard file (default results/leaderboard.csv)")  # fmt: skip
+    board.add_argument("--allow-dirty", action="store_true",
+                       help="add results of uncommitted code, marked -dirty")  # fmt: skip
+    board.add_argument("--scenarios", help="scenarios to add (default pitch-hybrid,heldout)")
+    board.set_defaults(func=cmd_leaderboard)
     return p
 
 

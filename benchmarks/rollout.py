@@ -16,6 +16,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from hfv_gym.constraints import Constraints
+from hfv_gym.params import VehicleParams
 from hfv_gym.scenarios import DrawBatch, Scenario, get_scenario
 from hfv_gym.vector_env import HFVVectorEnv
 
@@ -43,6 +45,7 @@ class Trajectory:
     reference: np.ndarray  # (T+1, N, 3) rad
     observation: np.ndarray  # (T+1, N, 17) what the policy saw
     elevator: np.ndarray  # (T+1, N) deflection held over the previous step, rad
+    elevator_rate: np.ndarray  # (T+1, N) its rate, rad/s (ideal: the step's change over dt)
     dS: np.ndarray  # (T+1, N) m^2
     disturbance: np.ndarray  # (T+1, N, 3) d(t)
     action: np.ndarray  # (T, N) normalised action
@@ -51,6 +54,9 @@ class Trajectory:
     terminated: np.ndarray  # (N,) bool: loss of control
     tracked: tuple[bool, bool, bool]
     elevator_limit: float  # rad
+    elevator_rate_limit: np.ndarray  # (N,) each episode's servo rate limit, rad/s; inf: none
+    params: VehicleParams  # the vehicle that ran (its nominal values; the draws hold the rest)
+    constraints: Constraints  # the scenario's limits of the constraint metrics
     draws: DrawBatch
     diagnostics: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (T+1, N, ...)
     predict_seconds: float = 0.0  # wall time spent in policy.predict
@@ -98,8 +104,9 @@ def rollout_batch(
     jobs = [(get_scenario(sc), _seeds(seeds)) for sc, seeds in jobs]
     if not jobs:
         raise ValueError("rollout_batch needs at least one (scenario, seeds) job")
+    kwargs = {"observation_version": getattr(policy, "observation_version", 1), **(env_kwargs or {})}
     venvs = [HFVVectorEnv(num_envs=len(seeds), scenario=sc, max_episode_steps=max_steps,
-                          **(env_kwargs or {})) for sc, seeds in jobs]  # fmt: skip
+                          **kwargs) for sc, seeds in jobs]  # fmt: skip
     sizes = [len(seeds) for _, seeds in jobs]
     bounds = np.cumsum([0] + sizes)
     slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
@@ -155,6 +162,7 @@ def rollout_batch(
             reference=rec.reference[:cut],
             observation=rec.observation[:cut],
             elevator=rec.elevator[:cut],
+            elevator_rate=rec.elevator_rate[:cut],
             dS=rec.dS[:cut],
             disturbance=rec.disturbance[:cut],
             action=rec.action[:last],
@@ -163,6 +171,9 @@ def rollout_batch(
             terminated=rec.terminated_any,
             tracked=scenario.tracked,
             elevator_limit=venv.config.elevator_limit,
+            elevator_rate_limit=np.asarray(draws[j].actuator_rate_limit, dtype=float),
+            params=venv.config.params,
+            constraints=scenario.constraints,
             draws=draws[j],
             diagnostics={key: v[:cut, sl] for key, v in diagnostics.items()},
             predict_seconds=spent * len(seeds) / N,  # shared calls, split by rows
@@ -183,6 +194,7 @@ class _Recorder:
         self.reference = np.zeros((T + 1, N, 3))
         self.observation = np.zeros((T + 1, N, n_obs), dtype=np.float32)
         self.elevator = np.zeros((T + 1, N))
+        self.elevator_rate = np.zeros((T + 1, N))
         self.dS = np.zeros((T + 1, N))
         self.disturbance = np.zeros((T + 1, N, 3))
         self.action = np.zeros((T, N), dtype=np.float32)
@@ -209,6 +221,7 @@ class _Recorder:
         everyone = k == 0 or not self.done.any()  # the common case: a plain copy
         for name, value in (("state", info["state"]), ("reference", info["reference"]),
                             ("observation", obs), ("elevator", info["elevator"]),
+                            ("elevator_rate", info["elevator_rate"]),
                             ("dS", info["dS"]), ("disturbance", info["disturbance"])):  # fmt: skip
             row = getattr(self, name)
             if everyone:

@@ -105,7 +105,7 @@ def test_a_run_directory_with_other_settings_is_refused_before_anything_runs(tmp
     (job,) = tiny_jobs(tmp_path, seeds=(0,))
     job.run_dir.mkdir(parents=True)
     (job.run_dir / "sweep_hyperparams.yml").write_text(
-        yaml.safe_dump({"hfv_gym/HFV-v0": {**job.hyperparams, "n_epochs": 9}})
+        yaml.safe_dump({"hfv_gym/HFV-v1": {**job.hyperparams, "n_epochs": 9}})
     )
     with pytest.raises(ValueError, match="trained with other hyperparameters"):
         tiny_jobs(tmp_path, seeds=(0,))
@@ -180,7 +180,7 @@ def test_local_sweep_retries_a_killed_job_resumes_it_and_never_reruns_finished_j
     from agents.registry import load_agent
 
     agent = load_agent(shipped / "ppo_train_s1")
-    assert agent.predict(np.zeros((1, 17), np.float32))[0].shape == (1, 1)
+    assert agent.predict(np.zeros((1, 18), np.float32))[0].shape == (1, 1)
     shipped_meta = json.loads((shipped / "ppo_train_s1" / "metadata.json").read_text())
     assert shipped_meta["shipped_model"] == "final" and shipped_meta["seed"] == 1
     assert sweep_main(argv + ["--seeds", "0-1,x"]) == 2
