@@ -79,11 +79,16 @@ def compare(n_seeds: int, reference: str = "repaired-hybrid-ndi", scenario: str 
     from agents.residual import make_controller
 
     seeds = range(n_seeds)
+    from benchmarks.policies import runs_on
+    from hfv_gym.scenarios import get_scenario
+
     ref = np.array(
-        evaluate(make_controller(reference, design_model()), scenario, seeds)["theta_iae"]
+        evaluate(make_controller(reference, design_model(scenario)), scenario, seeds)["theta_iae"]
     )
     out = [(reference, f"{np.median(ref):.5f}", "1.000", "-", "-", "-", "-")]
     for name in list_agents():
+        if not runs_on(name, get_scenario(scenario)):  # an HFV-v0 agent on an actuated task
+            continue
         result = evaluate(load_agent(name), scenario, seeds)
         iae = np.array(result["theta_iae"])
         d = paired_difference(iae, ref)
@@ -143,6 +148,11 @@ def main(argv: list[str] | None = None) -> int:
         help="add the paired comparison with the repaired hybrid NDI on seeds 0..N-1",
     )
     parser.add_argument(
+        "--scenario",
+        default="pitch-hybrid",
+        help="the comparison's scenario (agents of HFV-v0 are left out of an actuated one)",
+    )
+    parser.add_argument(
         "--reevaluate",
         action="store_true",
         help="re-run every shipped agent on its held-out seeds and update its metadata.json",
@@ -161,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         print(
             table(
                 (
-                    f"policy (pitch-hybrid, seeds 0-{args.compare - 1})",
+                    f"policy ({args.scenario}, seeds 0-{args.compare - 1})",
                     "median theta IAE",
                     "ratio to NDI",
                     "paired median difference [95 % CI]",
@@ -169,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
                     "paired win rate",
                     "terminated",
                 ),
-                compare(args.compare),
+                compare(args.compare, scenario=args.scenario),
             )
         )
     return 0
