@@ -122,6 +122,8 @@ def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, labe
     from agents.algos import algo_class
 
     algo = metadata.get("algo")
+    if metadata.get("observation_labels") is not None:  # refused before the model is read
+        observation_version(metadata["observation_labels"], label)
     try:
         cls = algo_class(algo)
     except ValueError as e:

@@ -139,11 +139,20 @@ def test_agent_for_another_observation_space_is_refused(shipped, tmp_path):
 
 
 def test_shipped_agents_load_and_fly():
-    """Every agent shipped in the repo loads by name and keeps pitch-hybrid episodes alive."""
+    """Every agent shipped in the repo loads by name and keeps episodes of the task it was made
+    for alive (pitch-hybrid, or pitch-actuated for the agents trained behind the servo)."""
+    import json
+
     from agents.evaluate import evaluate
 
     names = agents.list_agents()
     for name in names:
-        result = evaluate(agents.load_agent(name), "pitch-hybrid", seeds=[30_000, 30_001])
+        meta = json.loads((agents.registry.TRAINED_DIR / name / "metadata.json").read_text())
+        scenario = meta["config"]["eval_scenario"]
+        assert scenario in ("pitch-hybrid", "pitch-actuated"), name
+        result = evaluate(agents.load_agent(name), scenario, seeds=[30_000, 30_001])
         assert result["n_terminated"] == 0, name
-        assert result["theta_iae_median"] < 0.05, name
+        # Behind the servo every controller's error is larger (the repair's 0.0155 against
+        # 0.0032 on pitch-hybrid); the bound is the "flies" one, not a quality bar.
+        bound = {"pitch-hybrid": 0.05, "pitch-actuated": 0.1}[scenario]
+        assert result["theta_iae_median"] < bound, name
