@@ -274,8 +274,8 @@ def actuator_effect(summary: pd.DataFrame, ideal: str = HEADLINE_SCENARIO,
     best_actuated = min(both, key=lambda p: rank[actuated][p])
     lines += ["", (
         f"The best on {ideal} is `{best_ideal}`, on {actuated} `{best_actuated}`. "
-        f"{len(moved)} of {len(both)} policies change rank; {len(losing)} lose control in some "
-        f"episode of {actuated}" + (f" ({', '.join(f'`{p}`' for p in losing)})." if losing
+        f"{len(moved)} of {len(both)} policies change rank; {len(losing)} "
+        f"{'loses' if len(losing) == 1 else 'lose'} control in some episode of {actuated}" + (f" ({', '.join(f'`{p}`' for p in losing)})." if losing
                                     else ".")
     )]  # fmt: skip
     only_ideal = sorted(set(iae[ideal]) - set(iae[actuated]))
