@@ -197,7 +197,7 @@ def fig_envelope(path: Path, df, sweep: dict, meta: dict) -> bool:
     ax.set_xlabel(f"{sweep['label']} ({sweep['unit']})")
     ax.set_ylabel("theta IAE (rad s), median and IQR over seeds")
     ax.set_title(
-        f"pitch-hybrid, {sweep['label']} swept (x at the top: median episode lost control)",
+        f"{_sweep_base(sweep)}, {sweep['label']} swept (x at the top: median episode lost control)",
         fontsize=10,
     )
     ax.grid(alpha=0.3, which="both")
@@ -253,5 +253,11 @@ def make_all(folder: Path, df, traces, meta: dict) -> dict[str, str]:
     for sweep in meta.get("sweeps", []):
         name = f"envelope_{sweep['name']}.png"
         if fig_envelope(folder / name, df, sweep, meta):
-            made[name] = f"Robustness envelope: theta IAE against {sweep['label']} on pitch-hybrid"
+            made[name] = (f"Robustness envelope: theta IAE against {sweep['label']} on "
+                          f"{_sweep_base(sweep)}")
     return made
+
+
+def _sweep_base(sweep: dict) -> str:
+    """The scenario a sweep varies: the part of its scenarios' keys before the ``/``."""
+    return sweep["scenarios"][0]["key"].split("/")[0]
