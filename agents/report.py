@@ -79,7 +79,7 @@ def compare(n_seeds: int, reference: str = "repaired-hybrid-ndi", scenario: str 
     from agents.residual import make_controller
 
     seeds = range(n_seeds)
-    from benchmarks.policies import runs_on
+    from agents.registry import agent_observation_version
     from hfv_gym.scenarios import get_scenario
 
     ref = np.array(
@@ -87,7 +87,7 @@ def compare(n_seeds: int, reference: str = "repaired-hybrid-ndi", scenario: str 
     )
     out = [(reference, f"{np.median(ref):.5f}", "1.000", "-", "-", "-", "-")]
     for name in list_agents():
-        if not runs_on(name, get_scenario(scenario)):  # an HFV-v0 agent on an actuated task
+        if agent_observation_version(name) < get_scenario(scenario).min_observation_version:
             continue
         result = evaluate(load_agent(name), scenario, seeds)
         iae = np.array(result["theta_iae"])

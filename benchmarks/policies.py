@@ -96,7 +96,7 @@ def observation_version(name: str) -> int:
 def runs_on(name: str, scenario) -> bool:
     """Whether policy ``name`` can run on ``scenario``: an agent trained on HFV-v0 (no
     deflection sensor) does not run on a task with a servo or a measurement delay."""
-    return observation_version(name) >= 1 or not (scenario.actuated or scenario.max_delay > 0)
+    return observation_version(name) >= scenario.min_observation_version
 
 
 def make_policy(name: str, design_model: DesignModel):

@@ -186,6 +186,12 @@ class Scenario:
             return self.sensor_delay_steps
         return self.sensor_delay_range[1]
 
+    @property
+    def min_observation_version(self) -> int:
+        """The oldest observation a policy can fly this task with: HFV-v0 has no deflection
+        sensor, so a task with a servo or a measurement delay needs HFV-v1."""
+        return 1 if self.actuated or self.max_delay > 0 else 0
+
     def sample(self, rng: np.random.Generator, params: VehicleParams | None = None) -> EpisodeDraw:
         """Draw one episode's conditions from ``rng`` (one call, ``n_uniforms`` variates)."""
         return self.sample_batch(rng.random((1, self.n_uniforms)), params).draw(0)
