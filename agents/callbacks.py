@@ -23,11 +23,21 @@ __all__ = [
     "trim_curve",
 ]
 
-CURVE_FIELDS = ("timesteps", "wall_seconds", "return_mean", "theta_iae_median", "theta_iae_mean")
+CURVE_FIELDS = (
+    "timesteps",
+    "wall_seconds",
+    "cpu_seconds",
+    "return_mean",
+    "theta_iae_median",
+    "theta_iae_mean",
+)
 
 
 class RunClock:
-    """Wall time of a run summed over the invocations whose work it kept.
+    """Wall and CPU time of a run summed over the invocations whose work it kept.
+
+    CPU time is the process's (every thread: the in-process vector env, torch, the validation
+    runs), the budget a run spent; wall time also counts what other processes took from it.
 
     ``saved`` is the state stored in the checkpoint a run resumes from (None for a new run): the
     time a killed invocation spent after its last checkpoint is not counted, as its steps are
@@ -37,18 +47,24 @@ class RunClock:
     def __init__(self, saved: dict | None = None):
         saved = saved or {}
         self.before = float(saved.get("wall_seconds", 0.0))
+        self.cpu_before = float(saved.get("cpu_seconds", 0.0))
         #: Earlier invocations that contributed to the state the run starts from.
         self.invocations = int(saved.get("invocations", 0))
         self.start = time.perf_counter()
+        self.cpu_start = time.process_time()
 
     def seconds(self) -> float:
         return self.before + time.perf_counter() - self.start
+
+    def cpu_seconds(self) -> float:
+        return self.cpu_before + time.process_time() - self.cpu_start
 
     def state(self, timesteps: int) -> dict:
         """What a checkpoint stores (this invocation counted)."""
         return {
             "timesteps": int(timesteps),
             "wall_seconds": self.seconds(),
+            "cpu_seconds": self.cpu_seconds(),
             "invocations": self.invocations + 1,
         }
 
@@ -65,10 +81,15 @@ def trim_curve(path: Path, steps: int) -> None:
         path.unlink()
         return
     text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=CURVE_FIELDS)
+    writer = csv.DictWriter(text, fieldnames=CURVE_FIELDS)  # an older curve's missing column: ""
     writer.writeheader()
     writer.writerows(rows)
     atomic_write(path, text.getvalue().encode())
+
+
+def _header(path: Path) -> list[str]:
+    with open(path, newline="") as f:
+        return next(csv.reader(f), [])
 
 
 class ValidationEval(EvalCallback):
@@ -116,11 +137,14 @@ class ValidationEval(EvalCallback):
             row = {
                 "timesteps": self.num_timesteps,
                 "wall_seconds": round(self.clock.seconds(), 1),
+                "cpu_seconds": round(self.clock.cpu_seconds(), 1),
                 "return_mean": self.last_mean_reward,
                 "theta_iae_median": result["theta_iae_median"],
                 "theta_iae_mean": result["theta_iae_mean"],
             }
             self.logger.record("eval/theta_iae_median", row["theta_iae_median"])
+            if self.curve_path.exists() and _header(self.curve_path) != list(CURVE_FIELDS):
+                trim_curve(self.curve_path, self.num_timesteps)  # rewritten with today's columns
             new = not self.curve_path.exists()
             with open(self.curve_path, "a", newline="") as f:
                 writer = csv.DictWriter(f, fieldnames=CURVE_FIELDS)

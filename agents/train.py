@@ -212,6 +212,7 @@ def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
         "timesteps": int(model.num_timesteps),
         "n_envs": n_envs,
         "wall_seconds": round(clock.seconds(), 1),
+        "cpu_seconds": round(clock.cpu_seconds(), 1),
         "invocations": clock.invocations + 1,  # > 1: resumed; the command is the last one
         "hyperparams_file": os.path.relpath(hp.source),
         "hyperparams": hp.raw,

@@ -19,7 +19,7 @@ def test_smoke_each_algorithm(tmp_path, algo):
     run_dir = train(small_config(tmp_path, algo, eval_freq=128))
     meta = json.loads((run_dir / "metadata.json").read_text())
     assert meta["algo"] == algo and meta["timesteps"] >= 256
-    assert meta["commit"] and meta["wall_seconds"] > 0
+    assert meta["commit"] and meta["wall_seconds"] > 0 and meta["cpu_seconds"] > 0
     best = meta["final_evaluation"]["best"]
     assert best["n_episodes"] == 2 and best["seeds"] == [20_000, 20_001]
     # A few hundred steps of training need not hold control: a lost episode scores inf.
@@ -60,6 +60,7 @@ def test_interrupted_sac_run_resumes_from_its_checkpoint(tmp_path, capsys):
     run_dir = train(config)
     # Checkpoints fall where a rollout starts, after the update: every transition is stored.
     assert _checkpoint(run_dir, 256, "replay_buffer.pkl").pos == 256
+    saved = json.loads((run_dir / "checkpoints" / f"steps_{256:012d}" / "clock.json").read_text())
     capsys.readouterr()
     config.timesteps = 384
     train(config)
@@ -71,6 +72,9 @@ def test_interrupted_sac_run_resumes_from_its_checkpoint(tmp_path, capsys):
     stats = _checkpoint(run_dir, 384, "vecnormalize.pkl")
     assert stats.obs_rms.count > 384  # a restart would have seen only the last 128 steps
     assert len(list((run_dir / "checkpoints").iterdir())) == 2  # keeps the last 2
+    # The budget spent is the checkpoint's plus the resumed invocation's, in CPU as in wall time.
+    assert meta["cpu_seconds"] > saved["cpu_seconds"] > 0
+    assert meta["wall_seconds"] > saved["wall_seconds"] > 0
 
 
 def test_resume_loads_the_checkpointed_model(tmp_path):
