@@ -2,8 +2,10 @@
 
 stable-baselines3 expects the same-step autoreset of its own ``VecEnv`` API: when an episode
 ends, ``step_wait`` returns the first observation of the next episode and puts the last one in
-``info["terminal_observation"]``. :class:`HFVVectorEnv` does exactly that in ``SAME_STEP`` mode;
-this adapter only reshapes its outputs. Not imported by ``hfv_gym`` itself.
+``info["terminal_observation"]``. Both native vector envs (:class:`HFVVectorEnv`, the linear
+plant's, and :class:`~hfv_gym.winged_cone.vector_env.WingedConeVectorEnv`, the winged cone's)
+do exactly that in ``SAME_STEP`` mode; this adapter only reshapes their outputs. Not imported by
+``hfv_gym`` itself.
 """
 
 from __future__ import annotations
@@ -15,20 +17,24 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from hfv_gym.core import validate_seed
-from hfv_gym.vector_env import HFVVectorEnv
+from hfv_gym.plants import DEFAULT_PLANT, make_vector_env
 
 #: info keys copied from the native env into each sub-environment's info dict.
 INFO_KEYS = ("t", "state", "elevator", "dS", "disturbance", "reference")
-#: Methods of :class:`HFVVectorEnv` that only read what every sub-environment shares: the one
+#: Methods of the native vector envs that only read what every sub-environment shares: the one
 #: kind of ``env_method`` call that can be honoured for some of the sub-environments.
 SHARED_QUERIES = ("design_model",)
 
 
 class HFVSB3VecEnv(VecEnv):
-    """``HFV-v1`` batched for stable-baselines3: ``HFVSB3VecEnv(num_envs=8, scenario="train")``.
+    """A native vector env batched for stable-baselines3:
+    ``HFVSB3VecEnv(num_envs=8, scenario="train")`` (HFV-v1), or with ``plant="winged-cone"``
+    the nonlinear winged cone (:mod:`hfv_gym.plants`; ValueError naming another plant).
 
-    Keyword arguments go to :class:`~hfv_gym.vector_env.HFVVectorEnv`. ``info_keys`` picks the
-    hidden-truth entries copied into each info dict (default :data:`INFO_KEYS`; ``()`` is fastest).
+    Keyword arguments go to the plant's vector env (:class:`~hfv_gym.vector_env.HFVVectorEnv`,
+    :class:`~hfv_gym.winged_cone.vector_env.WingedConeVectorEnv`). ``info_keys`` picks the
+    hidden-truth entries copied into each info dict (default :data:`INFO_KEYS`, which both plants
+    report; ``()`` is fastest).
 
     The adapter wraps ONE batched environment, so its attributes and methods belong to all
     sub-environments at once. Hence the rule for ``indices`` (an int, an iterable of ints in
@@ -46,10 +52,15 @@ class HFVSB3VecEnv(VecEnv):
     """
 
     def __init__(
-        self, num_envs: int = 1, info_keys: tuple[str, ...] = INFO_KEYS, **env_kwargs: Any
+        self,
+        num_envs: int = 1,
+        info_keys: tuple[str, ...] = INFO_KEYS,
+        plant: str = DEFAULT_PLANT,
+        **env_kwargs: Any,
     ):
         env_kwargs["autoreset_mode"] = AutoresetMode.SAME_STEP
-        self.venv = HFVVectorEnv(num_envs=num_envs, **env_kwargs)
+        self.plant = plant
+        self.venv = make_vector_env(plant, num_envs=num_envs, **env_kwargs)
         self.info_keys = tuple(info_keys)
         super().__init__(
             num_envs, self.venv.single_observation_space, self.venv.single_action_space

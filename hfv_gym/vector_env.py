@@ -16,20 +16,12 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from hfv_gym import step as kernel
 from hfv_gym.actuator import Actuator
-from hfv_gym.core import (
-    DesignModel,
-    design_model,
-    make_config,
-    validate_draws,
-    validate_seed,
-    nominal_servo,
-)
+from hfv_gym.core import DesignModel, design_model, make_config
 from hfv_gym.episodes import SERVO_SUBSTEPS, EpisodeTable, hot_rows
 from hfv_gym.integration import MORPH_SETTLED, morph_step
 from hfv_gym.layouts import (
@@ -45,32 +37,21 @@ from hfv_gym.layouts import (
 from hfv_gym.numba_tools import use_threads
 from hfv_gym.observation import OBS_BOUND, RAD_TO_DEG
 from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
-from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
-
-_ACTION_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))  # what the pass is compiled for
-#: ``(key, column or columns)`` of each ``info`` entry in the info buffer.
-INFO_ROWS = tuple(
-    (name, getattr(INFO.at, name) if width == 1 else INFO.slice(name))
-    for name, width in INFO.widths.items()
+from hfv_gym.scenarios import DrawBatch, Scenario
+from hfv_gym.vector_base import (
+    BatchedVectorEnv,
+    action_vector,
+    episodes_to_build,
+    info_rows,
+    positive_int,
+    validate_autoreset_mode,
 )
 
-
-def validate_actions(actions, n: int) -> np.ndarray:
-    """``actions`` as a C-contiguous float vector of ``n`` entries, from shape ``(n, 1)`` or
-    ``(n,)``; ValueError naming the shape or the entry otherwise (non-finite entries are caught
-    by the pass itself)."""
-    a = actions if isinstance(actions, np.ndarray) else None
-    if a is None or a.dtype not in _ACTION_DTYPES:
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"actions must be numeric, got {actions!r}") from err
-    if a.shape not in ((n, 1), (n,)):
-        raise ValueError(f"actions must have shape ({n}, 1) or ({n},), got {a.shape}: {actions!r}")
-    return np.ascontiguousarray(a.reshape(n))
+#: ``(key, column or columns)`` of each ``info`` entry in the info buffer.
+INFO_ROWS = info_rows(INFO)
 
 
-class HFVVectorEnv(gym.vector.VectorEnv):
+class HFVVectorEnv(BatchedVectorEnv):
     """``num_envs`` copies of :class:`hfv_gym.env.HFVEnv`, stepped together.
 
     Arguments are those of ``HFVEnv`` plus ``num_envs``, ``max_episode_steps`` (default: the
@@ -94,6 +75,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
     #: Ranges of sub-environments per thread in the threaded pass: more than one evens out the
     #: threads' shares of the rare, costlier steps (episode starts).
     CHUNKS_PER_THREAD = 4
+    INFO_ROWS = INFO_ROWS
 
     def __init__(
         self,
@@ -116,7 +98,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         render_mode: str | None = None,
         num_threads: int | None = None,
     ) -> None:
-        self.num_envs = _positive_int("num_envs", num_envs)
+        self.num_envs = positive_int("num_envs", num_envs)
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r} is not supported; use hfv-view (rerun)")
         self.config = make_config(
@@ -128,11 +110,11 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         )  # fmt: skip
         self.observation_version, width = observation_size(observation_version, self.config)
         self.observation_labels = OBSERVATION.names[:width]
-        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.autoreset_mode = validate_autoreset_mode(autoreset_mode)
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
         if max_episode_steps is None:
             max_episode_steps = self.config.steps_per_episode
-        self.max_episode_steps = _positive_int("max_episode_steps", max_episode_steps)
+        self.max_episode_steps = positive_int("max_episode_steps", max_episode_steps)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.single_observation_space = gym.spaces.Box(
             -OBS_BOUND, OBS_BOUND, (len(self.observation_labels),), np.float32
@@ -142,7 +124,7 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self.render_mode = None
         if num_threads is None:
             num_threads = default_threads(self.num_envs)
-        self.num_threads = _positive_int("num_threads", num_threads)
+        self.num_threads = positive_int("num_threads", num_threads)
         # What numba runs: no more than its own count.
         self._threads = min(self.num_threads, kernel.nb.config.NUMBA_NUM_THREADS)
         self._table = EpisodeTable(self.config.scenario.max_commands)
@@ -219,22 +201,12 @@ class HFVVectorEnv(gym.vector.VectorEnv):
 
     # -- reset -------------------------------------------------------------------------------
 
-    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
-        """Reset every sub-environment: sub-environment ``i`` gets ``seed + i`` (or ``seed[i]``).
-
-        Seeds follow :func:`hfv_gym.core.validate_seed`. ``options={"draws": [EpisodeDraw,
-        ...]}`` (or a ``DrawBatch``) forces the episodes' draws. Nothing changes if either is
-        refused.
-        """
-        obs, info = self._reset_arrays(seed, options)
-        return obs, self._info_from(info)
-
     def _reset_arrays(self, seed, options):
         """:meth:`reset` with ``info`` as its ``(N, INFO.size)`` buffer."""
         forced = self._forced_draws(options)
         seeds = self._seeds(seed)
-        reseeded = self._apply_seeds(seeds)
         K, at = self._K, COUNTERS.at
+        reseeded = self._apply_seeds(seeds, K[at.key], K[at.episode])
         K[at.built, reseeded] = -1  # a new key invalidates what was prefetched
         self._flags[:] = 0
         everyone = np.arange(self.num_envs)
@@ -252,64 +224,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         self._started = True
         return out[0], out[4]
 
-    def _seeds(self, seed) -> list[int | None]:
-        """One seed (or None) per sub-environment, validated before anything changes."""
-        N = self.num_envs
-        if seed is None:
-            return [None] * N
-        if isinstance(seed, (list, tuple, np.ndarray)):
-            if len(seed) != N:
-                raise ValueError(f"seed list must have num_envs = {N} entries, got {len(seed)}")
-            return [validate_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
-        first = validate_seed(seed)
-        validate_seed(first + N - 1, f"seed + num_envs - 1 (seed = {first})")
-        return [first + i for i in range(N)]
-
-    def _apply_seeds(self, seeds: list[int | None]) -> np.ndarray:
-        """Set each sub-environment's stream key and episode counter; True where the key changed."""
-        keys, episodes = self._K[COUNTERS.at.key], self._K[COUNTERS.at.episode]
-        reseeded = np.zeros(self.num_envs, dtype=bool)
-        for i, s in enumerate(seeds):
-            if s is not None:
-                keys[i], episodes[i] = s, 0
-                reseeded[i] = True
-            elif not self._seeded:
-                keys[i] = int(seeding.np_random(None)[0].integers(2**62))
-                episodes[i] = 0
-                reseeded[i] = True
-            else:
-                episodes[i] += 1
-        self._seeded = True
-        return reseeded
-
-    def _forced_draws(self, options: dict | None) -> DrawBatch | None:
-        if options is None:
-            return None
-        if not isinstance(options, dict):
-            raise ValueError(f"options must be a dict or None, got {options!r}")
-        unknown = sorted(set(options) - {"draws"})
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; valid: ['draws']")
-        forced = options.get("draws")
-        if forced is None:
-            return None
-        if not isinstance(forced, DrawBatch):
-            if not (isinstance(forced, (list, tuple)) and all(
-                    isinstance(d, EpisodeDraw) for d in forced)):  # fmt: skip
-                raise ValueError(
-                    f"options['draws'] must be a DrawBatch or a list of EpisodeDraw, got {forced!r}"
-                )
-            forced = DrawBatch.from_draws(list(forced), self.config.scenario.max_commands,
-                                      nominal_servo(self.config))  # fmt: skip
-        if len(forced) != self.num_envs or forced.command_times.shape[1] != self._table.M:
-            raise ValueError(
-                f"options['draws'] must have num_envs = {self.num_envs} entries of "
-                f"{self._table.M} command slots, got {len(forced)} of "
-                f"{forced.command_times.shape[1]}"
-            )
-        validate_draws(self.config, forced)
-        return forced
-
     def _columns(self, idx: np.ndarray, episodes: np.ndarray) -> np.ndarray:
         """Episode-table columns of episode ``episodes[j]`` of sub-environment ``idx[j]``."""
         scenario, cfg = self.config.scenario, self.config
@@ -324,48 +238,23 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         """Build episodes ``episodes + first`` .. ``episodes + last`` of every sub-environment
         that lacks them into the pool, in one batch (episode ``e`` goes to slot ``e % Q``)."""
         K = self._K
-        episodes, built = K[COUNTERS.at.episode], K[COUNTERS.at.built]
-        lo = np.maximum(built + 1, episodes + first)
-        hi = episodes + last
-        count = np.maximum(hi - lo + 1, 0)
-        total = int(count.sum())
-        if total:
-            envs = np.repeat(np.arange(self.num_envs), count)
-            offsets = np.cumsum(count) - count
-            wanted = lo[envs] + (np.arange(total) - offsets[envs])
+        envs, wanted = episodes_to_build(K[COUNTERS.at.episode], K[COUNTERS.at.built], first, last)
+        if len(envs):
             kernel.store_columns(self._columns(envs, wanted), self._pool_records, wanted % self._Q,
                                  envs, self._threads)  # fmt: skip
-        np.maximum(built, hi, out=built)
 
     # -- step --------------------------------------------------------------------------------
 
-    def step(self, actions):
-        """Advance every sub-environment by one step of ``dt`` (NEXT_STEP: a sub-environment
-        whose episode ended on the last step starts its next one instead, reward 0)."""
-        obs, reward, terminated, truncated, info, done, starving = self._step_arrays(actions)
-        result = self._info_from(info)
-        if done and self.autoreset_mode == AutoresetMode.SAME_STEP:
-            finished = terminated | truncated
-            final = {"final_obs": obs.copy(), "final_info": self._info_from(info.copy()),
-                     "_final_obs": finished, "_final_info": finished}  # fmt: skip
-            out = (obs, reward, terminated, truncated, info)
-            starving += self._advance(kernel.MODE_RESTART, finished, *out)[3]
-            result = {**self._info_from(info), **final}
-        if starving:
-            self._refill(1, self._Q - 1)
-        return obs, reward, terminated, truncated, result
+    def _restart(self, finished: np.ndarray, out: tuple) -> int:
+        """The SAME_STEP autoreset: the next episode of ``finished`` into the step's ``out``."""
+        return self._advance(kernel.MODE_RESTART, finished, *out)[3]
 
     def _step_arrays(self, actions):
         """The step's outputs as arrays: ``(obs, reward, terminated, truncated, info buffer
         (N, INFO.size), episodes ended, sub-environments out of prefetched episodes)``, before
         any SAME_STEP restart."""
         self._require_reset("step")
-        N = self.num_envs
-        a = actions
-        if not (type(a) is np.ndarray and a.dtype in _ACTION_DTYPES and a.shape in ((N, 1), (N,))
-                and a.flags.c_contiguous):  # fmt: skip
-            a = validate_actions(actions, N)
-        a = a.reshape(N)
+        a = action_vector(actions, self.num_envs)
         out = self._outputs()
         bad, pending, done, starving = self._advance(kernel.MODE_STEP, self._no_mask, *out, a)
         if bad:
@@ -378,10 +267,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
         return (*out, done, starving)
 
     # -- pieces ------------------------------------------------------------------------------
-
-    def _require_reset(self, what: str) -> None:
-        if not self._started:
-            raise RuntimeError(f"{what} before reset(): call reset() first")
 
     def _outputs(self):
         """Fresh output arrays of one step (callers may keep what a step returned)."""
@@ -452,11 +337,6 @@ class HFVVectorEnv(gym.vector.VectorEnv):
                 stacklevel=4,
             )
 
-    def _info_from(self, buffer: np.ndarray) -> dict:
-        """``info`` as views of one ``(N, INFO.size)`` buffer, a key per field of
-        :data:`~hfv_gym.layouts.INFO`."""
-        return {name: buffer[:, rows] for name, rows in INFO_ROWS}
-
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state.pop("_pool", None)  # a view of _pool_records: rebuilt, not duplicated
@@ -496,26 +376,3 @@ def default_threads(num_envs: int) -> int:
     if num_envs < HFVVectorEnv.THREADS_FROM_NUM_ENVS:
         return 1
     return kernel.nb.config.NUMBA_NUM_THREADS
-
-
-def _positive_int(name: str, value) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
-def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
-    """Accept the enum, its value ("SameStep") or its name in any case ("same_step")."""
-    if isinstance(mode, AutoresetMode):
-        member = mode
-    else:
-        member = next(
-            (m for m in AutoresetMode if mode in (m.value, m.name) or str(mode).upper() == m.name),
-            None,
-        )
-    if member not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-        raise ValueError(
-            f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}; valid: "
-            f"{[AutoresetMode.NEXT_STEP.value, AutoresetMode.SAME_STEP.value]}"
-        )
-    return member

@@ -1,6 +1,7 @@
 """HFVWingedCone-v0 (issue 16.4): the API, the single env as the vector env at N = 1, the draws
 and the noise of HFV-v1, the RK4 step against solve_ivp, bad input, design models."""
 
+import dataclasses
 import math
 import warnings
 
@@ -13,6 +14,7 @@ from scipy.integrate import solve_ivp
 import hfv_gym
 from hfv_gym import streams
 from hfv_gym.env import HFVEnv
+from hfv_gym.scenarios import SCENARIOS
 from hfv_gym.winged_cone import step as kernel
 from hfv_gym.winged_cone.dynamics import engine_acceleration, servo_acceleration, vehicle_rates
 from hfv_gym.winged_cone.env import WingedConeEnv
@@ -226,7 +228,7 @@ BAD = [
     ("dt", lambda: _bad(dt=-0.01), "dt.*-0.01"),
     ("sensor noise", lambda: _bad(sensor_noise=-1.0), "-1.0"),
     ("render mode", lambda: _bad(render_mode="human"), "'human'"),
-    ("autoreset", lambda: WingedConeVectorEnv(autoreset_mode="SameStep"), "'SameStep'"),
+    ("autoreset", lambda: WingedConeVectorEnv(autoreset_mode="Sometimes"), "'Sometimes'"),
     ("num_envs", lambda: WingedConeVectorEnv(num_envs=0), "num_envs.*0"),
     ("seed", lambda: WingedConeEnv().reset(seed=-1), "-1"),
     ("seed float", lambda: WingedConeEnv().reset(seed=1.5), "1.5"),
@@ -284,3 +286,104 @@ def test_the_other_conditions_and_options_fly_and_design_at_their_trim(kwargs):
     assert np.isfinite(obs).all() and not terminated
     if kwargs.get("throttle") == "trim":
         assert info["throttle"] == pytest.approx(env.trim.beta, rel=1e-6)
+
+
+# -- autoresets: SAME_STEP (stable-baselines3's convention) against fresh single envs ------------
+
+#: 0.4 s episodes: several truncations in a short test.
+SHORT = dataclasses.replace(SCENARIOS["train"], name="short-train", duration=0.4)
+#: A tight alpha limit, so that the hard-pushed sub-environment 0 also ends by termination.
+TIGHT = {"alpha_limit_deg": 1.0}
+
+
+@pytest.mark.parametrize("mode", ["same_step", "next_step"])
+def test_autoresets_follow_fresh_single_envs_of_the_right_seed(mode):
+    """Each sub-environment against its own single env, reset with seed ``s + i`` and then
+    without a seed (the stream's next episode) whenever its episode ends. SAME_STEP: the step
+    that ends an episode returns its reward and flags, the last observation and info in
+    ``final_obs`` / ``final_info`` (and the masks), the next episode's first observation and
+    info in their place. NEXT_STEP: the end is returned as such, the reset one step later with
+    reward 0."""
+    n, seed = 3, 21
+    venv = WingedConeVectorEnv(num_envs=n, scenario=SHORT, autoreset_mode=mode, **TIGHT)
+    singles = [WingedConeEnv(scenario=SHORT, **TIGHT) for _ in range(n)]
+    obs, info = venv.reset(seed=seed)
+    s_obs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    rng = np.random.default_rng(5)
+    ends = {"terminated": 0, "truncated": 0}
+    restart = np.zeros(n, dtype=bool)  # NEXT_STEP: this step is the sub-environment's reset
+    for _ in range(200):
+        assert np.array_equal(obs, np.stack(s_obs))
+        a = np.clip(_pd(obs)[:, None] + rng.normal(0, 0.3, (n, 1)), -1, 1).astype(np.float32)
+        a[0] = 1.0  # pushed hard: ends by termination
+        obs, reward, terminated, truncated, info = venv.step(a)
+        ended = terminated | truncated
+        if mode == "same_step":
+            assert ("final_obs" in info) == ended.any()
+        else:
+            assert "final_obs" not in info
+        for i, env in enumerate(singles):
+            if restart[i]:  # NEXT_STEP's reset step: the single env's fresh episode
+                s_obs[i], s_info = env.reset()
+                assert reward[i] == 0.0 and not ended[i]
+                assert info["t"][i] == 0.0
+                np.testing.assert_array_equal(info["state"][i], s_info["state"])
+                continue
+            s_obs[i], s_reward, s_term, s_trunc, s_info = env.step(a[i])
+            assert (reward[i], terminated[i], truncated[i]) == (s_reward, s_term, s_trunc)
+            if not (s_term or s_trunc):
+                np.testing.assert_array_equal(info["state"][i], s_info["state"])
+                continue
+            ends["terminated" if s_term else "truncated"] += 1
+            if mode == "same_step":
+                assert info["_final_obs"][i] and info["_final_info"][i]
+                np.testing.assert_array_equal(info["final_obs"][i], s_obs[i])
+                for key in ("t", "state", "reference", "airspeed"):
+                    np.testing.assert_array_equal(info["final_info"][key][i], s_info[key])
+                s_obs[i], s_info = env.reset()  # no seed: the next episode of seed + i's stream
+                assert info["t"][i] == 0.0
+                np.testing.assert_array_equal(info["state"][i], s_info["state"])
+                np.testing.assert_array_equal(info["reference"][i], s_info["reference"])
+            else:
+                restart[i] = True
+        restart = ended.copy() if mode == "next_step" else np.zeros(n, dtype=bool)
+        if "final_obs" in info:
+            np.testing.assert_array_equal(info["_final_obs"], ended)
+    assert ends["terminated"] >= 2 and ends["truncated"] >= 4  # both kinds of end, repeatedly
+
+
+def test_the_sb3_adapter_runs_the_winged_cone():
+    """plant="winged-cone": the winged cone's SAME_STEP env behind the same adapter, whose
+    terminal observations and restarts are the native env's."""
+    pytest.importorskip("stable_baselines3")
+    from hfv_gym.sb3 import HFVSB3VecEnv
+
+    sb3_env = HFVSB3VecEnv(num_envs=2, plant="winged-cone", scenario=SHORT, **TIGHT)
+    assert isinstance(sb3_env.venv, WingedConeVectorEnv)
+    native = WingedConeVectorEnv(num_envs=2, scenario=SHORT, autoreset_mode="same_step", **TIGHT)
+    sb3_env.seed(8)
+    obs = sb3_env.reset()
+    obs_n, _ = native.reset(seed=8)
+    dones_seen = 0
+    for _ in range(100):
+        assert np.array_equal(obs, obs_n)
+        a = np.clip(_pd(obs)[:, None], -1, 1).astype(np.float32)
+        obs, reward, dones, infos = sb3_env.step(a)
+        obs_n, reward_n, term, trunc, info = native.step(a)
+        assert np.array_equal(reward, reward_n.astype(np.float32))
+        assert np.array_equal(dones, term | trunc)
+        for i in np.flatnonzero(dones):
+            np.testing.assert_array_equal(infos[i]["terminal_observation"], info["final_obs"][i])
+            assert infos[i]["TimeLimit.truncated"] == bool(trunc[i] and not term[i])
+            dones_seen += 1
+    assert dones_seen >= 4
+    assert sb3_env.env_method("design_model", indices=[1])[0] == native.design_model()
+    with pytest.raises(ValueError, match="'mars'.*valid plants"):
+        HFVSB3VecEnv(num_envs=1, plant="mars")
+
+
+def test_stable_baselines3_check_env():
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_checker.check_env(gym.make(ID, scenario="pitch-hybrid"), warn=True)

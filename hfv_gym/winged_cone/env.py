@@ -156,7 +156,7 @@ class WingedConeEnv(gym.Env):
             )
         if not (type(action) is np.ndarray and action.shape == (1,)):
             action = validate_action(action)
-        obs, reward, terminated, truncated, info = self._batch._step_arrays(action)
+        obs, reward, terminated, truncated, info = self._batch._step_arrays(action)[:5]
         terminated, truncated = bool(terminated[0]), bool(truncated[0])
         self._ended = terminated or truncated
         return obs[0], float(reward[0]), terminated, truncated, _single(info[0])

@@ -69,8 +69,8 @@ CONFIG = Layout(
     [(name, 1) for name in (
         "dt", "limit", "inv_limit", "du", "alpha_limit", "theta_limit", "dS_max", "area",
         "max_steps", "tracked_alpha", "tracked_q", "tracked_theta", "tracking_scale", "noisy",
-        "slots", "commands", "sharp", "wide", "w_action", "w_slew", "rate_scale", "actuated",
-        "delayed", "substeps", "morph_substeps", "morph_rate", "morph_settled",
+        "slots", "same_step", "commands", "sharp", "wide", "w_action", "w_slew", "rate_scale",
+        "actuated", "delayed", "substeps", "morph_substeps", "morph_rate", "morph_settled",
         "V_trim", "h_trim", "alpha_trim", "beta_trim", "delta_trim", "elevator_lift",
         "autothrottle", "kp", "ki", "beta_min", "beta_max",
     )],

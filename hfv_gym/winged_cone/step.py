@@ -375,13 +375,17 @@ def terminal(i, S, cfg):
 
 MODE_STEP = 0  # every environment: autoreset, or apply the action and step
 MODE_BEGIN = 1  # environments in ``mask``: t = 0 of their running episode
+MODE_RESTART = 2  # environments in ``mask``: t = 0 of the next episode (SAME_STEP autoreset)
 
 
 def _advance_range(mode, lo, hi, a, mask, pool, S, K, nkey, cfg, obs, rewards, term, trunc, info):
-    """One pass over environments ``lo`` .. ``hi - 1``; returns ``(done, starving,
-    non_finite)``: episodes that ended, environments that started their last prefetched
-    episode, episodes ended by a non-finite state."""
+    """One pass over environments ``lo`` .. ``hi - 1`` (``mode``: ``MODE_*``); returns
+    ``(done, starving, non_finite)``: episodes that ended, environments that started their last
+    prefetched episode, episodes ended by a non-finite state. In SAME_STEP mode an episode that
+    ends is not flagged for the next step's autoreset: the caller restarts it at once
+    (``MODE_RESTART``), which rewrites only its observation and info."""
     noisy = cfg[_C.noisy] > 0.0
+    same_step = cfg[_C.same_step] > 0.0
     delayed = cfg[_C.delayed] > 0.0
     actuated = cfg[_C.actuated] > 0.0
     Q = np.int64(cfg[_C.slots])
@@ -398,7 +402,9 @@ def _advance_range(mode, lo, hi, a, mask, pool, S, K, nkey, cfg, obs, rewards, t
             if not mask[i]:
                 continue
             at_reset = True
-        elif K[i, _K.autoreset] != 0:
+        elif mode == MODE_RESTART or K[i, _K.autoreset] != 0:
+            if mode == MODE_RESTART and not mask[i]:
+                continue
             K[i, _K.autoreset] = 0
             e = K[i, _K.episode] + 1
             K[i, _K.episode] = e
@@ -418,9 +424,10 @@ def _advance_range(mode, lo, hi, a, mask, pool, S, K, nkey, cfg, obs, rewards, t
         e0, e1, e2 = observation(i, k, at_reset, rec, S, nkey, cfg, noisy, delayed, obs)
         write_info(i, t, rec, S, info)
         if at_reset:
-            rewards[i] = 0.0
-            term[i] = False
-            trunc[i] = False
+            if mode == MODE_STEP:  # a NEXT_STEP autoreset step
+                rewards[i] = 0.0
+                term[i] = False
+                trunc[i] = False
             continue
         a_applied = S[i, _S.u_cmd] * inv_limit
         rewards[i] = reward(e0, e1, e2, a_applied, S[i, _S.a_prev], cfg)
@@ -431,7 +438,8 @@ def _advance_range(mode, lo, hi, a, mask, pool, S, K, nkey, cfg, obs, rewards, t
         trunc[i] = truncated
         if terminated or truncated:
             done += 1
-            K[i, _K.autoreset] = 1
+            if not same_step:
+                K[i, _K.autoreset] = 1
             if terminated and not math.isfinite(S[i, _S.V] + S[i, _S.gamma] + S[i, _S.h]
                                                 + S[i, _S.alpha] + S[i, _S.q]):  # fmt: skip
                 non_finite += 1

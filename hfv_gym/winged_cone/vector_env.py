@@ -17,27 +17,25 @@ from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from hfv_gym.actuator import Actuator
-from hfv_gym.core import (
-    DesignModel,
-    EnvConfig,
-    design_model,
-    make_config,
-    nominal_servo,
-    validate_draws,
-    validate_seed,
-)
+from hfv_gym.core import DesignModel, EnvConfig, design_model, make_config
 from hfv_gym.numba_tools import use_threads
 from hfv_gym.observation import OBS_BOUND, RAD_TO_DEG
 from hfv_gym.params import PRESETS
 from hfv_gym.reward import E_SHARP, E_WIDE, W_ACTION, W_SLEW
-from hfv_gym.scenarios import DrawBatch, EpisodeDraw, Scenario
+from hfv_gym.scenarios import DrawBatch, Scenario
 from hfv_gym.streams import uniforms
-from hfv_gym.vector_env import _positive_int, validate_actions
+from hfv_gym.vector_base import (
+    BatchedVectorEnv,
+    action_vector,
+    episodes_to_build,
+    info_rows,
+    positive_int,
+    validate_autoreset_mode,
+)
 from hfv_gym.winged_cone import step as kernel
 from hfv_gym.winged_cone.layouts import CONFIG, COUNTERS, EPISODE, INFO, OBS, STATE
 from hfv_gym.winged_cone.linearization import linear_preset
@@ -93,19 +91,25 @@ def winged_cone_config(scenario, condition: str, elevator_lift: bool, **kwargs) 
     return make_config(scenario, params=params, **kwargs)
 
 
-class WingedConeVectorEnv(gym.vector.VectorEnv):
+#: ``(key, column or columns)`` of each ``info`` entry in the info buffer.
+INFO_ROWS = info_rows(INFO)
+
+
+class WingedConeVectorEnv(BatchedVectorEnv):
     """``num_envs`` copies of :class:`~hfv_gym.winged_cone.env.WingedConeEnv`, stepped together.
 
     Arguments are those of ``WingedConeEnv`` plus ``num_envs``, ``max_episode_steps`` (default:
-    the scenario's duration over ``dt``) and ``num_threads`` (default one: on the loaded
-    two-core machine it was measured on, numba's two threads ran the pass at N = 1024 six times
-    slower than one, ``docs/winged-cone.md``; the results do not depend on it). Only Gymnasium's
-    ``NEXT_STEP`` autoreset is implemented (``autoreset_mode`` other than it is refused).
-    ``info`` is a dict of arrays with a leading ``num_envs`` axis.
+    the scenario's duration over ``dt``), ``autoreset_mode`` (Gymnasium's ``NEXT_STEP`` by
+    default; ``SAME_STEP`` puts ``final_obs`` and ``final_info`` into ``info``, as
+    stable-baselines3 needs; the semantics of :class:`hfv_gym.vector_env.HFVVectorEnv`) and
+    ``num_threads`` (default one: on the loaded two-core machine it was measured on, numba's two
+    threads ran the pass at N = 1024 six times slower than one, ``docs/winged-cone.md``; the
+    results do not depend on it). ``info`` is a dict of arrays with a leading ``num_envs`` axis.
     """
 
     PREFETCH_DEPTH = 2
     CHUNKS_PER_THREAD = 4
+    INFO_ROWS = INFO_ROWS
 
     def __init__(
         self,
@@ -129,12 +133,10 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
         render_mode: str | None = None,
         num_threads: int | None = None,
     ) -> None:
-        self.num_envs = _positive_int("num_envs", num_envs)
+        self.num_envs = positive_int("num_envs", num_envs)
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r} is not supported")
-        if autoreset_mode not in (AutoresetMode.NEXT_STEP, "NextStep", "next_step", "NEXT_STEP"):
-            raise ValueError(f"autoreset_mode must be NEXT_STEP (the only one implemented), "
-                             f"got {autoreset_mode!r}")  # fmt: skip
+        self.autoreset_mode = validate_autoreset_mode(autoreset_mode)
         if throttle not in THROTTLE_MODES:
             raise ValueError(f"throttle must be one of {THROTTLE_MODES}, got {throttle!r}")
         if not isinstance(elevator_lift, (bool, np.bool_)):
@@ -151,13 +153,12 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
         actuated = self.config.scenario.actuated
         if substeps is None:
             substeps = SUBSTEPS_SERVO if actuated else SUBSTEPS_IDEAL
-        self.substeps = _positive_int("substeps", substeps)
+        self.substeps = positive_int("substeps", substeps)
         self.observation_labels = OBS.names
-        self.autoreset_mode = AutoresetMode.NEXT_STEP
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
         if max_episode_steps is None:
             max_episode_steps = self.config.steps_per_episode
-        self.max_episode_steps = _positive_int("max_episode_steps", max_episode_steps)
+        self.max_episode_steps = positive_int("max_episode_steps", max_episode_steps)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.single_observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (OBS.size,),
                                                        np.float32)  # fmt: skip
@@ -166,7 +167,7 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
         self.render_mode = None
         if num_threads is None:
             num_threads = 1
-        self.num_threads = _positive_int("num_threads", num_threads)
+        self.num_threads = positive_int("num_threads", num_threads)
         self._threads = min(self.num_threads, kernel.nb.config.NUMBA_NUM_THREADS)
         self._allocate()
 
@@ -197,7 +198,8 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
             theta_limit=cfg.theta_limit, dS_max=cfg.params.dS_max, area=cfg.params.S,
             max_steps=self.max_episode_steps, tracked_alpha=tracked[0], tracked_q=tracked[1],
             tracked_theta=tracked[2], tracking_scale=0.5 / sum(tracked), noisy=self._noisy,
-            slots=self._Q, commands=self._M, sharp=-1.0 / E_SHARP, wide=1.0 / E_WIDE,
+            slots=self._Q, same_step=self.autoreset_mode == AutoresetMode.SAME_STEP,
+            commands=self._M, sharp=-1.0 / E_SHARP, wide=1.0 / E_WIDE,
             w_action=W_ACTION, w_slew=W_SLEW, rate_scale=RAD_TO_DEG / cfg.dt,
             actuated=cfg.scenario.actuated, delayed=cfg.scenario.max_delay > 0,
             substeps=self.substeps, morph_substeps=MORPH_SUBSTEPS, morph_rate=cfg.morph_rate,
@@ -279,40 +281,19 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
         """Build episodes ``episode + first`` .. ``episode + last`` of every sub-environment
         that lacks them, in one batch."""
         K = self._K
-        episodes, built = K[:, COUNTERS.at.episode], K[:, COUNTERS.at.built]
-        lo = np.maximum(built + 1, episodes + first)
-        hi = episodes + last
-        count = np.maximum(hi - lo + 1, 0)
-        total = int(count.sum())
-        if total:
-            envs = np.repeat(np.arange(self.num_envs), count)
-            offsets = np.cumsum(count) - count
-            wanted = lo[envs] + (np.arange(total) - offsets[envs])
+        envs, wanted = episodes_to_build(K[:, COUNTERS.at.episode], K[:, COUNTERS.at.built], first,
+                                         last)  # fmt: skip
+        if len(envs):
             self._pool[wanted % self._Q, envs] = self._drawn(envs, wanted)
-        np.maximum(built, hi, out=built)
 
     # -- reset and step --------------------------------------------------------------------------
 
-    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
-        """Reset every sub-environment: sub-environment ``i`` gets ``seed + i`` (or ``seed[i]``);
-        ``options={"draws": [EpisodeDraw, ...]}`` (or a ``DrawBatch``) forces the draws.
-        Nothing changes if either is refused."""
-        obs, info = self._reset_arrays(seed, options)
-        return obs, self._info_from(info)
-
     def _reset_arrays(self, seed, options):
+        """:meth:`reset` with ``info`` as its ``(N, INFO.size)`` buffer."""
         forced = self._forced_draws(options)
         seeds = self._seeds(seed)
         K, at = self._K, COUNTERS.at
-        for i, s in enumerate(seeds):
-            if s is not None:
-                K[i, at.key], K[i, at.episode] = s, 0
-            elif not self._seeded:
-                K[i, at.key] = int(seeding.np_random(None)[0].integers(2**62))
-                K[i, at.episode] = 0
-            else:
-                K[i, at.episode] += 1
-        self._seeded = True
+        self._apply_seeds(seeds, K[:, at.key], K[:, at.episode])
         K[:, at.built] = K[:, at.episode] - 1  # a reset rebuilds what it starts
         K[:, at.autoreset] = 0
         everyone = np.arange(self.num_envs)
@@ -325,67 +306,22 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
         self._started = True
         return out[0], out[4]
 
-    def _seeds(self, seed) -> list[int | None]:
-        N = self.num_envs
-        if seed is None:
-            return [None] * N
-        if isinstance(seed, (list, tuple, np.ndarray)):
-            if len(seed) != N:
-                raise ValueError(f"seed list must have num_envs = {N} entries, got {len(seed)}")
-            return [validate_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
-        first = validate_seed(seed)
-        validate_seed(first + N - 1, f"seed + num_envs - 1 (seed = {first})")
-        return [first + i for i in range(N)]
-
-    def _forced_draws(self, options: dict | None) -> DrawBatch | None:
-        if options is None:
-            return None
-        if not isinstance(options, dict):
-            raise ValueError(f"options must be a dict or None, got {options!r}")
-        unknown = sorted(set(options) - {"draws"})
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; valid: ['draws']")
-        forced = options.get("draws")
-        if forced is None:
-            return None
-        if not isinstance(forced, DrawBatch):
-            if not (isinstance(forced, (list, tuple))
-                    and all(isinstance(d, EpisodeDraw) for d in forced)):  # fmt: skip
-                raise ValueError(f"options['draws'] must be a DrawBatch or a list of "
-                                 f"EpisodeDraw, got {forced!r}")  # fmt: skip
-            forced = DrawBatch.from_draws(list(forced), self._M, nominal_servo(self.config))
-        if len(forced) != self.num_envs or forced.command_times.shape[1] != self._M:
-            raise ValueError(f"options['draws'] must have num_envs = {self.num_envs} entries of "
-                             f"{self._M} command slots, got {len(forced)} of "
-                             f"{forced.command_times.shape[1]}")  # fmt: skip
-        validate_draws(self.config, forced)
-        return forced
-
-    def step(self, actions):
-        """Advance every sub-environment by ``dt`` (NEXT_STEP autoreset)."""
-        obs, reward, terminated, truncated, info = self._step_arrays(actions)
-        return obs, reward, terminated, truncated, self._info_from(info)
-
     def _step_arrays(self, actions):
+        """The step's outputs as arrays: ``(obs, reward, terminated, truncated, info buffer
+        (N, INFO.size), episodes ended, sub-environments out of prefetched episodes)``, before
+        any SAME_STEP restart."""
         self._require_reset("step")
-        N = self.num_envs
-        a = actions
-        if not (type(a) is np.ndarray and a.dtype in (np.float32, np.float64)
-                and a.shape in ((N, 1), (N,)) and a.flags.c_contiguous):  # fmt: skip
-            a = validate_actions(actions, N)
-        a = a.reshape(N)
+        a = action_vector(actions, self.num_envs)
         out = self._outputs()
-        bad, starving = self._advance(kernel.MODE_STEP, self._no_mask, *out, a)
+        bad, done, starving = self._advance(kernel.MODE_STEP, self._no_mask, *out, a)
         if bad:
             raise ValueError(f"actions must be finite, got {float(a[bad - 1])!r} at index "
                              f"{bad - 1}")  # fmt: skip
-        if starving:
-            self._refill(1, self._Q - 1)
-        return out
+        return (*out, done, starving)
 
-    def _require_reset(self, what: str) -> None:
-        if not self._started:
-            raise RuntimeError(f"{what} before reset(): call reset() first")
+    def _restart(self, finished: np.ndarray, out: tuple) -> int:
+        """The SAME_STEP autoreset: the next episode of ``finished`` into the step's ``out``."""
+        return self._advance(kernel.MODE_RESTART, finished, *out)[2]
 
     def _outputs(self):
         N = self.num_envs
@@ -402,7 +338,7 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
                   self._S, self._K, self._nkey, self._cfg, obs, reward, terminated, truncated,
                   info, counts)  # fmt: skip
         if bad:
-            return bad, 0
+            return bad, 0, 0
         done, starving, non_finite = counts.sum(axis=0).tolist()
         if non_finite:
             state = info[:, INFO.slice("state")]
@@ -412,13 +348,4 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
                 f"(state {state[lost][0].tolist() if lost.any() else []}): the episode ends as "
                 "a loss of control", RuntimeWarning, stacklevel=4,
             )  # fmt: skip
-        return 0, starving
-
-    def _info_from(self, buffer: np.ndarray) -> dict:
-        return {name: buffer[:, rows] for name, rows in INFO_ROWS}
-
-
-INFO_ROWS = tuple(
-    (name, getattr(INFO.at, name) if width == 1 else INFO.slice(name))
-    for name, width in INFO.widths.items()
-)
+        return 0, done, starving
