@@ -96,7 +96,7 @@ class ValidationEval(EvalCallback):
     """EvalCallback that also measures theta IAE on the validation seeds and writes a curve.
 
     After each of EvalCallback's evaluations (mean return, best-model selection), the current
-    model is run by :func:`agents.evaluate.evaluate` on the same scenario and seeds, through
+    model is run by :func:`agents.evaluate.evaluate` on the same scenario, plant and seeds, through
     ``make_policy(model, vec_normalize)`` (the deployable policy, residual controller included),
     so the curve's theta IAE is the one of ``metadata.json`` and of the benchmark. Each row of
     ``curve_path`` (CSV) is one evaluation. The best model is saved by EvalCallback; a
@@ -108,6 +108,7 @@ class ValidationEval(EvalCallback):
         eval_env,
         *,
         scenario: str,
+        plant: str = "linear",
         seeds,
         make_policy,
         curve_path: Path,
@@ -116,6 +117,7 @@ class ValidationEval(EvalCallback):
     ):
         super().__init__(eval_env, **kwargs)
         self.scenario = scenario
+        self.plant = plant
         self.seeds = list(seeds)
         self.make_policy = make_policy
         self.curve_path = Path(curve_path)
@@ -133,7 +135,7 @@ class ValidationEval(EvalCallback):
             from agents.evaluate import evaluate
 
             policy = self.make_policy(self.model, self.model.get_vec_normalize_env())
-            result = evaluate(policy, self.scenario, self.seeds)
+            result = evaluate(policy, self.scenario, self.seeds, plant=self.plant)
             row = {
                 "timesteps": self.num_timesteps,
                 "wall_seconds": round(self.clock.seconds(), 1),

@@ -15,6 +15,7 @@ import sys
 from collections.abc import Callable
 
 from agents.config import ALGOS, TrainConfig
+from hfv_gym.plants import PLANTS
 
 
 def _ship(argv: list[str]) -> int:
@@ -37,7 +38,8 @@ def train_parser() -> argparse.ArgumentParser:
     """One option per field of TrainConfig, its docstring as help."""
     parser = argparse.ArgumentParser(
         prog="hfv-train",
-        description="Train a stable-baselines3 agent on HFV-v1 (resumes its run directory). "
+        description="Train a stable-baselines3 agent on HFV-v1, or with --plant winged-cone on "
+        "HFVWingedCone-v0 (resumes its run directory). "
         f"Subcommands: {', '.join(SUBCOMMANDS)}.",
     )
     helps = TrainConfig.fields_help()
@@ -52,8 +54,10 @@ def train_parser() -> argparse.ArgumentParser:
                 action="store_false",
                 help="hide the progress bar",
             )
-        elif field.name == "algo":
-            parser.add_argument(flag, choices=ALGOS, default=default, help=helps[field.name])
+        elif field.name in ("algo", "plant"):
+            choices = ALGOS if field.name == "algo" else tuple(PLANTS)
+            parser.add_argument(flag, choices=choices, default=default,
+                                help=f"{helps[field.name]} (default: {default})")  # fmt: skip
         else:
             parser.add_argument(
                 flag,

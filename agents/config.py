@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from hfv_gym.plants import DEFAULT_PLANT, PLANTS
+
 #: Algorithms ``hfv-train`` knows, by rl-zoo3's names ("ppo_lstm" is sb3-contrib's RecurrentPPO).
 ALGOS = ("ppo", "sac", "td3", "ppo_lstm")
 ON_POLICY = ("ppo", "ppo_lstm")
@@ -22,6 +24,8 @@ EVAL_SEED = 10_000
 VALIDATION_SEEDS = range(EVAL_SEED, EVAL_SEED + 10_000)
 #: Seeds of the final held-out evaluation written into metadata.json (never used for selection).
 FINAL_EVAL_SEED = 20_000
+#: The plant's part of a default run name (none for the linear plant, whose runs came first).
+PLANT_TAGS = {"linear": "", "winged-cone": "wc"}
 
 
 def validation_seeds(n_episodes: int) -> range:
@@ -43,6 +47,9 @@ class TrainConfig:
     """total environment steps (default: n_timesteps of the hyperparameter file)"""
     scenario: str = "train"
     """scenario the agent is trained on"""
+    plant: str = DEFAULT_PLANT
+    """plant of training, validation and final evaluation: linear (HFV-v1) or winged-cone
+    (HFVWingedCone-v0)"""
     residual: str | None = None
     """name of a classical controller (baselines) the agent's action is added to, or None"""
     residual_scale: float = 0.2
@@ -62,7 +69,8 @@ class TrainConfig:
     runs_dir: str = "runs"
     """folder of the run directories"""
     run_name: str | None = None
-    """run directory name (default: <algo>[-residual-<controller>]_<scenario>_s<seed>)"""
+    """run directory name (default: <algo>[-residual-<controller>][_wc]_<scenario>_s<seed>, wc
+    for the winged cone)"""
     progress_bar: bool = True
     """show a progress bar"""
     torch_threads: int = 1
@@ -73,6 +81,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
             raise ValueError(f"unknown algo {self.algo!r}; valid algos: {list(ALGOS)}")
+        if self.plant not in PLANTS:
+            raise ValueError(f"unknown plant {self.plant!r}; valid plants: {list(PLANTS)}")
         if self.timesteps is not None and self.timesteps < 1:
             raise ValueError(f"timesteps must be >= 1, got {self.timesteps}")
         if self.n_envs is not None and self.n_envs < 1:
@@ -92,10 +102,16 @@ class TrainConfig:
         if self.run_name:
             return self.run_name
         what = self.algo if self.residual is None else f"{self.algo}-residual-{self.residual}"
-        return f"{what}_{self.scenario}_s{self.seed}"
+        tag = PLANT_TAGS[self.plant]
+        return f"{what}_{tag + '_' if tag else ''}{self.scenario}_s{self.seed}"
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+    @classmethod
+    def defaults(cls) -> dict:
+        """Field name -> default: the value of a field a run's saved config predates."""
+        return {f.name: f.default for f in dataclasses.fields(cls)}
 
     @classmethod
     def fields_help(cls) -> dict[str, str]:

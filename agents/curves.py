@@ -23,14 +23,17 @@ def _read(path: Path) -> dict[str, list[float]]:
     return {k: [float(r[k]) for r in rows] for k in (rows[0] if rows else {})}
 
 
-def reference_iae(scenario: str, n_episodes: int, controller: str = "repaired-hybrid-ndi") -> float:
-    """Median theta IAE of a classical controller on the evaluation seeds used during training."""
+def reference_iae(scenario: str, n_episodes: int, controller: str = "repaired-hybrid-ndi",
+                  plant: str = "linear") -> float:  # fmt: skip
+    """Median theta IAE of a classical controller on the evaluation seeds used during training,
+    on ``plant``."""
     from agents.evaluate import evaluate
+    from agents.registry import design_model
     from agents.residual import make_controller
-    from hfv_gym.vector_env import HFVVectorEnv
 
-    policy = make_controller(controller, HFVVectorEnv(num_envs=1, scenario=scenario).design_model())
-    return evaluate(policy, scenario, range(EVAL_SEED, EVAL_SEED + n_episodes))["theta_iae_median"]
+    policy = make_controller(controller, design_model(scenario, plant=plant))
+    seeds = range(EVAL_SEED, EVAL_SEED + n_episodes)
+    return evaluate(policy, scenario, seeds, plant=plant)["theta_iae_median"]
 
 
 def plot(folder: Path = TRAINED_DIR, out: Path | None = None) -> Path:
@@ -54,14 +57,17 @@ def plot(folder: Path = TRAINED_DIR, out: Path | None = None) -> Path:
             ax_r.plot(train["timesteps"], train["ep_rew_mean"], label=label)
         curve = _read(folder / name / "eval_curve.csv")
         ax_e.plot(curve["timesteps"], curve["theta_iae_median"], marker=".", label=label)
-        scenarios.add((meta["config"]["eval_scenario"], meta["config"]["eval_episodes"]))
-    for scenario, n in sorted(scenarios):
+        config = meta["config"]
+        scenarios.add((config["eval_scenario"], config["eval_episodes"],
+                       meta.get("plant", "linear")))  # fmt: skip
+    for scenario, n, plant in sorted(scenarios):
         ax_e.axhline(
-            reference_iae(scenario, n),
+            reference_iae(scenario, n, plant=plant),
             color="k",
             ls="--",
             lw=1,
-            label=f"repaired-hybrid-ndi, same seeds ({scenario})",
+            label=f"repaired-hybrid-ndi, same seeds ({scenario}"
+            f"{'' if plant == 'linear' else ', ' + plant})",
         )
     ax_r.set(
         xscale="log",

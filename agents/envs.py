@@ -10,6 +10,7 @@ from __future__ import annotations
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, VecNormalize
 
 from agents.residual import ResidualVecEnv, make_controller
+from hfv_gym.plants import DEFAULT_PLANT
 from hfv_gym.sb3 import HFVSB3VecEnv
 
 
@@ -32,6 +33,7 @@ def make_env(
     n_envs: int,
     scenario: str,
     *,
+    plant: str = DEFAULT_PLANT,
     residual: str | None = None,
     residual_scale: float = 0.2,
     normalize: dict | None = None,
@@ -39,8 +41,10 @@ def make_env(
     eval_seeds: int | None = None,
     info_keys: tuple[str, ...] = (),
 ) -> VecEnv:
-    """The wrapped VecEnv; ``eval_seeds`` makes an evaluation copy (fixed seeds, frozen stats)."""
-    venv: VecEnv = HFVSB3VecEnv(num_envs=n_envs, scenario=scenario, info_keys=info_keys)
+    """The wrapped VecEnv of ``plant`` (:mod:`hfv_gym.plants`); ``eval_seeds`` makes an
+    evaluation copy (fixed seeds, frozen stats)."""
+    venv: VecEnv = HFVSB3VecEnv(num_envs=n_envs, scenario=scenario, info_keys=info_keys,
+                                plant=plant)  # fmt: skip
     if residual is not None:
         venv = ResidualVecEnv(venv, make_controller(residual, venv.design_model()), residual_scale)
     if eval_seeds is not None:

@@ -13,18 +13,27 @@ from __future__ import annotations
 import numpy as np
 
 from hfv_gym.metrics import tracking_iae
-from hfv_gym.vector_env import HFVVectorEnv
+from hfv_gym.plants import DEFAULT_PLANT, make_vector_env
 
 THETA = 2  # index of theta in the state and reference vectors
 
 
-def evaluate(policy, scenario: str, seeds, env_kwargs: dict | None = None) -> dict:
-    """Run ``policy`` on ``scenario`` once per seed; summary of returns and theta IAE."""
+def evaluate(policy, scenario: str, seeds, env_kwargs: dict | None = None,
+             plant: str = DEFAULT_PLANT) -> dict:  # fmt: skip
+    """Run ``policy`` on ``scenario`` of ``plant`` (:mod:`hfv_gym.plants`) once per seed;
+    summary of returns and theta IAE. The winged cone observes HFV-v1's 18 entries only: a
+    policy of HFV-v0 is refused there, naming both."""
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds must be a non-empty list of integers")
-    kwargs = {"observation_version": getattr(policy, "observation_version", 1), **(env_kwargs or {})}
-    venv = HFVVectorEnv(num_envs=len(seeds), scenario=scenario, **kwargs)
+    version = getattr(policy, "observation_version", 1)
+    kwargs = dict(env_kwargs or {})
+    if plant == DEFAULT_PLANT:
+        kwargs = {"observation_version": version, **kwargs}
+    elif version != 1:
+        raise ValueError(f"policy {getattr(policy, 'label', policy)!r} observes HFV-v{version}; "
+                         f"plant {plant!r} has HFV-v1's observation only")  # fmt: skip
+    venv = make_vector_env(plant, num_envs=len(seeds), scenario=scenario, **kwargs)
     obs, info = venv.reset(seed=seeds)
     N = len(seeds)
     theta = [info["state"][:, THETA].copy()]
@@ -61,6 +70,7 @@ def evaluate(policy, scenario: str, seeds, env_kwargs: dict | None = None) -> di
     )
     return {
         "scenario": scenario,
+        "plant": plant,
         "seeds": [seeds[0], seeds[-1]],
         "n_episodes": N,
         "theta_iae_median": float(np.median(iae)),

@@ -3,10 +3,11 @@
 The manifest is written when the agent is shipped (:func:`write_manifest`) and checked when it is
 loaded (:func:`check_agent`). It records each file of the folder, its role (model, normalizer,
 metadata, curves) and its sha256, and the facts the files must agree on: algorithm, seed,
-whether observations are normalized, the residual controller (or none) and the observation
-layout. A missing file, a file swapped for another agent's or another seed's, or a metadata.json
-that contradicts the manifest is refused with the file named, rather than benchmarked as a
-broken agent.
+whether observations are normalized, the residual controller (or none), the observation
+layout and the plant (for agents whose metadata records it: the earlier ones are the linear
+plant's, and their manifests predate the fact). A missing file, a file swapped for another
+agent's or another seed's, or a metadata.json that contradicts the manifest is refused with the
+file named, rather than benchmarked as a broken agent.
 
 metadata.json is checked by its facts, not by its bytes: its evaluation numbers may be
 recomputed without re-shipping the agent.
@@ -46,7 +47,9 @@ def agent_facts(metadata, source: Path) -> dict:
     if missing:
         raise ValueError(f"{source} lacks {missing}: it does not say how the agent was made")
     residual = metadata["residual"] or None
+    plant = {"plant": metadata["plant"]} if "plant" in metadata else {}
     return {
+        **plant,
         "algo": metadata["algo"],
         "seed": metadata["seed"],
         "normalize": metadata["normalize"] is not None,

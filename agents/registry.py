@@ -82,6 +82,21 @@ def agent_observation_version(name_or_path: str | Path) -> int:
     return observation_version(labels, str(name_or_path))
 
 
+def agent_plant(name_or_path: str | Path) -> str:
+    """The plant a shipped agent was trained on (:mod:`hfv_gym.plants`), from its metadata
+    (no model loaded); agents made before the plant was recorded are the linear plant's."""
+    from agents.manifest import read_json_object
+    from hfv_gym.plants import DEFAULT_PLANT, plant_env_id
+
+    folder = _agent_folder(name_or_path)
+    plant = read_json_object(folder / "metadata.json").get("plant", DEFAULT_PLANT)
+    try:
+        plant_env_id(plant)
+    except ValueError as err:
+        raise ValueError(f"{folder / 'metadata.json'}: {err}") from err
+    return plant
+
+
 def load_run_policy(run_dir: Path, which: str, config):
     """The ``best`` or ``final`` model of a run directory as a policy (FileNotFoundError)."""
     run_dir = Path(run_dir)
@@ -100,6 +115,7 @@ def load_run_policy(run_dir: Path, which: str, config):
         "residual_scale": config.residual_scale,
         "observation_labels": None,  # the model's own, below
         "scenario": config.scenario,
+        "plant": config.plant,
     }
     return _policy(
         model, normalizer if normalizer.exists() else None, metadata, f"{config.name}:{which}"
@@ -161,28 +177,31 @@ def _policy(model_path: Path, normalizer_path: Path | None, metadata: dict, labe
                 f"{normalizer.observation_space.shape}"
             )
     scenario = metadata.get("scenario") or (metadata.get("config") or {}).get("scenario", "train")
+    plant = metadata.get("plant") or "linear"
     return make_policy(model, normalizer, metadata.get("residual"),
-                       metadata.get("residual_scale"), label, version, scenario)  # fmt: skip
+                       metadata.get("residual_scale"), label, version, scenario,
+                       plant)  # fmt: skip
 
 
 def make_policy(model, normalizer, residual: str | None, residual_scale: float | None, label: str,
-                version: int = 1, scenario: str = "train"):  # fmt: skip
+                version: int = 1, scenario: str = "train", plant: str = "linear"):  # fmt: skip
     """A model and its normalization as a deployable policy of observation ``version``; inside
-    a residual if ``residual``, its controller built on ``scenario``'s design model (the
-    training scenario's, as in training)."""
+    a residual if ``residual``, its controller built on the design model of ``scenario`` on
+    ``plant`` (the training scenario's and plant's, as in training)."""
     from agents.policy import LearnedPolicy
     from agents.residual import ResidualPolicy, make_controller
 
     policy = LearnedPolicy(model, normalizer, label=label, observation_version=version)
     if not residual:
         return policy
-    controller = make_controller(residual, design_model(scenario, version))
+    controller = make_controller(residual, design_model(scenario, version, plant))
     return ResidualPolicy(policy, controller, scale=float(residual_scale), label=label)
 
 
-def design_model(scenario: str = "train", version: int = 1):
-    """The nominal design model classical controllers are built on (as in training)."""
-    from hfv_gym.vector_env import HFVVectorEnv
+def design_model(scenario: str = "train", version: int = 1, plant: str = "linear"):
+    """The nominal design model classical controllers are built on (as in training): the
+    linear plant's, or the winged cone's (the linear preset of its trim; HFV-v1 only)."""
+    from hfv_gym.plants import make_vector_env
 
-    env = HFVVectorEnv(num_envs=1, scenario=scenario, observation_version=version)
-    return env.design_model()
+    kwargs = {"observation_version": version} if plant == "linear" else {}
+    return make_vector_env(plant, num_envs=1, scenario=scenario, **kwargs).design_model()

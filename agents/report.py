@@ -66,20 +66,29 @@ def rows() -> list[tuple[str, ...]]:
                 _best_at(name) if meta.get("shipped_model") == "best" else "final",
                 f"{meta['wall_seconds'] / 60:.1f} min",
                 meta["commit"][:12] + ("-dirty" if meta["commit"].endswith("-dirty") else ""),
-                f"{ev['theta_iae_median']:.5f} ({ev['scenario']}, seeds {first}-{last})",
+                f"{ev['theta_iae_median']:.5f} ({_on(meta)}{ev['scenario']}, seeds "
+                f"{first}-{last})",
                 f"{ev['n_terminated']}/{ev['n_episodes']}",
             )
         )
     return out
 
 
+def _on(meta: dict) -> str:
+    """The plant an agent's numbers are of, where it is not the linear plant."""
+    plant = meta.get("plant", "linear")
+    return "" if plant == "linear" else f"{plant}, "
+
+
 def compare(n_seeds: int, reference: str = "repaired-hybrid-ndi", scenario: str = "pitch-hybrid"):
-    """Rows of the paired comparison of every shipped agent with ``reference`` on seeds 0..N-1."""
+    """Rows of the paired comparison of every shipped agent with ``reference`` on seeds 0..N-1
+    (the linear plant's agents: ``reference`` flies the linear plant)."""
     from agents.evaluate import evaluate
     from agents.residual import make_controller
 
     seeds = range(n_seeds)
-    from agents.registry import agent_observation_version
+    from agents.registry import agent_observation_version, agent_plant
+    from hfv_gym.plants import DEFAULT_PLANT
     from hfv_gym.scenarios import get_scenario
 
     ref = np.array(
@@ -88,6 +97,8 @@ def compare(n_seeds: int, reference: str = "repaired-hybrid-ndi", scenario: str 
     out = [(reference, f"{np.median(ref):.5f}", "1.000", "-", "-", "-", "-")]
     for name in list_agents():
         if agent_observation_version(name) < get_scenario(scenario).min_observation_version:
+            continue
+        if agent_plant(name) != DEFAULT_PLANT:  # the reference flies the linear plant
             continue
         result = evaluate(load_agent(name), scenario, seeds)
         iae = np.array(result["theta_iae"])
@@ -118,7 +129,8 @@ def reevaluate(name: str) -> dict:
     meta = json.loads(path.read_text())
     held = meta["heldout_evaluation"]
     first, last = held["seeds"]
-    result = evaluate(load_agent(name), held["scenario"], range(first, last + 1))
+    plant = meta.get("plant", "linear")
+    result = evaluate(load_agent(name), held["scenario"], range(first, last + 1), plant=plant)
     result["evaluated_by"] = REEVALUATE_COMMAND
     meta["heldout_evaluation"] = {k: v for k, v in result.items() if k != "theta_iae"}
     shipped = meta.get("shipped_model", "best")

@@ -50,6 +50,7 @@ from agents.envs import make_env
 from agents.hyperparams import default_file, load_hyperparams, make_action_noise
 from agents.registry import make_policy
 from hfv_gym.observation import OBSERVATION_LABELS
+from hfv_gym.plants import plant_env_id
 from hfv_gym.scenarios import get_scenario
 from hfv_gym.util.provenance import commit
 
@@ -67,7 +68,7 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
     get_scenario(config.scenario), get_scenario(config.eval_scenario)  # fail early on a bad name
 
     hp_file = config.hyperparams or default_file(config.algo, residual=config.residual is not None)
-    hp = load_hyperparams(hp_file)
+    hp = load_hyperparams(hp_file, plant_env_id(config.plant))
     n_envs = config.n_envs or hp.n_envs
     total = config.timesteps or hp.n_timesteps
     run_dir = Path(config.runs_dir) / config.name
@@ -75,7 +76,8 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
     _check_same_run(run_dir / "config.json", config)
     (run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
 
-    env_args = dict(residual=config.residual, residual_scale=config.residual_scale)
+    env_args = dict(plant=config.plant, residual=config.residual,
+                    residual_scale=config.residual_scale)  # fmt: skip
     train_seed = TRAIN_SEED_BASE + 1000 * config.seed
     env = make_env(n_envs, config.scenario, seed=train_seed, **env_args)  # not yet normalized
     val_seeds = validation_seeds(config.eval_episodes)
@@ -128,9 +130,11 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
             ValidationEval(
                 eval_env,
                 scenario=config.scenario,
+                plant=config.plant,
                 seeds=val_seeds,
                 make_policy=lambda model, normalizer: make_policy(
-                    model, normalizer, config.residual, config.residual_scale, config.name
+                    model, normalizer, config.residual, config.residual_scale, config.name,
+                    scenario=config.scenario, plant=config.plant,
                 ),
                 curve_path=run_dir / "eval_curve.csv",
                 clock=clock,
@@ -174,7 +178,8 @@ def _attempt_logger(tb_dir: Path, start: int, verbose: int):
 def _check_same_run(path: Path, config: TrainConfig) -> None:
     if not path.exists():
         return
-    before = json.loads(path.read_text())
+    # A field the saved config predates (plant, say) ran with that field's default.
+    before = {**TrainConfig.defaults(), **json.loads(path.read_text())}
     now = config.to_dict()
     changed = [k for k in now if k not in RESUMABLE_CHANGES and before.get(k) != now[k]]
     if changed:
@@ -199,13 +204,15 @@ def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
             policy = load_run_policy(run_dir, which, config)
         except FileNotFoundError:
             continue
-        result = evaluate(policy, config.eval_scenario, seeds)
+        result = evaluate(policy, config.eval_scenario, seeds, plant=config.plant)
         final_eval[which] = result
     return {
         "command": command or " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:]),
         "config": config.to_dict(),
         "seed": config.seed,
         "algo": config.algo,
+        "plant": config.plant,
+        "env_id": plant_env_id(config.plant),
         "residual": config.residual,
         "residual_scale": config.residual_scale if config.residual else None,
         "commit": commit(),
@@ -220,7 +227,8 @@ def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
         "observation_labels": list(OBSERVATION_LABELS[: model.observation_space.shape[0]]),
         "observation_shape": list(model.observation_space.shape),
         "train_seeds": f"{TRAIN_SEED_BASE + 1000 * config.seed} + i",
-        "validation": {"scenario": config.scenario, "seeds": [validation[0], validation[-1]]},
+        "validation": {"scenario": config.scenario, "plant": config.plant,
+                       "seeds": [validation[0], validation[-1]]},  # fmt: skip
         "final_evaluation": final_eval,
         "versions": _versions(),
     }

@@ -38,10 +38,11 @@ class IntegralStandIn:
 
 
 def small_hyperparams(tmp_path, algo: str, **changes) -> str:
-    """A copy of the zoo file of ``algo`` with ``changes``, for runs of a few hundred steps."""
+    """A copy of the zoo file of ``algo`` with ``changes`` in every entry (each plant's), for
+    runs of a few hundred steps."""
     with open(ZOO_DIR / f"{algo}.yml") as f:
         content = yaml.safe_load(f)
-    content["hfv_gym/HFV-v1"].update(changes)
+    content = {env_id: {**entry, **changes} for env_id, entry in content.items()}
     path = tmp_path / f"{algo}_small.yml"
     with open(path, "w") as f:
         yaml.safe_dump(content, f)

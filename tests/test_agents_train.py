@@ -28,7 +28,9 @@ def test_smoke_each_algorithm(tmp_path, algo):
     assert (run_dir / "best" / "vecnormalize.pkl").exists()
     assert (run_dir / "eval_curve.csv").read_text().count("\n") >= 2  # header + evaluations
     assert any((run_dir / "tb").glob("attempt_01_from_0/events.out.tfevents.*"))
-    assert meta["validation"] == {"scenario": "train", "seeds": [10_000, 10_001]}
+    assert meta["validation"] == {"scenario": "train", "plant": "linear",
+                                  "seeds": [10_000, 10_001]}  # fmt: skip
+    assert meta["plant"] == "linear" and meta["env_id"] == "hfv_gym/HFV-v1"
 
 
 @pytest.mark.parametrize("controller", ["integral-stand-in", "repaired-hybrid-ndi"])

@@ -15,7 +15,7 @@ from agents.config import TrainConfig
 from agents.sweep.naming import grid_point_name
 from agents.sweep.records import DONE_MARKER, jsonable, read_json
 from agents.sweep.spec import SweepSpec, per_algo
-from hfv_gym import ENV_ID
+from hfv_gym.plants import DEFAULT_PLANT, plant_env_id
 
 #: The zoo file of a job whose hyperparameters the sweep sets, in its run directory.
 HYPERPARAMS_FILE = "sweep_hyperparams.yml"
@@ -67,13 +67,14 @@ def make_jobs(spec: SweepSpec, runs_dir: str | None = None) -> list[Job]:
     base = {"progress_bar": False, **spec.config}
     runs = Path(runs_dir or base.pop("runs_dir", "runs"))  # as given: config.json records it
     base.pop("runs_dir", None)
+    env_id = plant_env_id(base.get("plant", DEFAULT_PLANT))  # the zoo files' entry of the plant
     cwd = os.getcwd()
     jobs = []
     for algo in spec.algos:
         residual = base.get("residual")
         hp_file = Path(base.get("hyperparams") or default_file(algo, residual is not None))
-        load_hyperparams(hp_file)  # ValueError naming a missing file or entry
-        entry = _zoo_entry(hp_file)
+        load_hyperparams(hp_file, env_id)  # ValueError naming a missing file or entry
+        entry = _zoo_entry(hp_file, env_id)
         overrides = per_algo(spec.overrides, algo, "overrides")
         grid = per_algo(spec.grid, algo, "grid")
         valid = set(RUN_KEYS) | set(_constructor_args(algo_class(algo)))
@@ -115,8 +116,8 @@ def make_jobs(spec: SweepSpec, runs_dir: str | None = None) -> list[Job]:
     return jobs
 
 
-def _zoo_entry(path: Path) -> dict:
-    return dict(yaml.safe_load(Path(path).read_text())[ENV_ID])
+def _zoo_entry(path: Path, env_id: str) -> dict:
+    return dict(yaml.safe_load(Path(path).read_text())[env_id])
 
 
 #: Constructor arguments that train() sets itself.
@@ -140,8 +141,8 @@ def _check_same_hyperparams(job: Job) -> None:
 
 
 def hyperparams_file_content(job: Job) -> dict:
-    """The zoo file a job with swept or fixed hyperparameters trains from."""
-    return {ENV_ID: job.hyperparams}
+    """The zoo file a job with swept or fixed hyperparameters trains from (its plant's entry)."""
+    return {plant_env_id(job.config.plant): job.hyperparams}
 
 
 def is_done(job: Job) -> bool:

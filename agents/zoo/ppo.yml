@@ -1,6 +1,6 @@
 # rl-zoo3 hyperparameters for PPO on HFV-v1 (keyed by environment id, rl-zoo3's format).
 # Used by `hfv-train --algo ppo` and by `python -m rl_zoo3.train --algo ppo --conf-file agents/zoo/ppo.yml`.
-hfv_gym/HFV-v1:
+hfv_gym/HFV-v1: &hfv_v1
   n_envs: 16
   n_timesteps: !!float 3e6
   policy: 'MlpPolicy'
@@ -15,3 +15,5 @@ hfv_gym/HFV-v1:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
+# The winged cone (hfv-train --plant winged-cone): HFV-v1's entry until tuned on it.
+hfv_gym/HFVWingedCone-v0: *hfv_v1
