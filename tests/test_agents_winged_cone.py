@@ -72,9 +72,10 @@ def test_a_small_sac_run_on_the_winged_cone_trains_resumes_ships_and_loads(
     # The shipped policy on the winged cone gives the recorded held-out evaluation exactly; on
     # the linear plant it flies another vehicle.
     again = real_evaluate(policy, "pitch-hybrid", range(20_000, 20_002), plant="winged-cone")
-    assert again["theta_iae"] == best["theta_iae"]
+    assert (again["theta_iae"], again["return_mean"]) == (best["theta_iae"], best["return_mean"])
     linear = real_evaluate(policy, "pitch-hybrid", range(20_000, 20_002))
-    assert linear["theta_iae"] != best["theta_iae"]
+    # (A policy this young may lose control on both, inf IAE each: the returns still differ.)
+    assert (linear["theta_iae"], linear["return_mean"]) != (best["theta_iae"], best["return_mean"])
 
     # A manifest that says another plant than the metadata is refused, naming the fact.
     manifest = json.loads((out / MANIFEST).read_text())
