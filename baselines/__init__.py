@@ -16,7 +16,9 @@ does, labelled so everywhere: ``repaired-hybrid-ndi`` (:mod:`baselines.repaired`
 baselines: ``lqr-integral`` (:mod:`baselines.lqr`) and ``pid-cascade`` (:mod:`baselines.pid`).
 Flight control's own answer to actuator dynamics and model error: ``indi``, incremental NDI
 (Sieberling, Chu and Mulder, JGCD 33(6), 2010; Smeur, Chu and de Croon, JGCD 39(3), 2016;
-:mod:`baselines.indi`).
+:mod:`baselines.indi`). The paper's idea on the plant it was meant for: ``ndi-nonlinear``
+inverts the winged cone's nominal nonlinear pitch moment (:mod:`baselines.ndi_nonlinear`); it
+needs a design model of the winged cone (:data:`NONLINEAR_ONLY`).
 
 Where the design model has a servo or a measurement delay (the actuated tasks) the textbook
 controllers, the repair and ``indi`` are designed for them (each module says how); the paper's
@@ -29,6 +31,7 @@ from __future__ import annotations
 from baselines.indi import IncrementalNDI
 from baselines.lqr import LQRIntegral
 from baselines.ndi import AdaptiveNDI, HybridNDI, NominalNDI, SlidingModeNDI
+from baselines.ndi_nonlinear import NonlinearNDI
 from baselines.pid import CascadedPID
 from baselines.policy import Controller
 from baselines.repaired import RepairedHybridNDI
@@ -45,7 +48,13 @@ CONTROLLERS: dict[str, type[Controller]] = {
     "lqr-integral": LQRIntegral,
     "pid-cascade": CascadedPID,
     "indi": IncrementalNDI,
+    "ndi-nonlinear": NonlinearNDI,
 }
+
+#: Names of the controllers that need a winged-cone flight condition in their design model
+#: (``hfv_gym/HFVWingedCone-v0``, or HFV-v1 with ``preset="wc-m15"``); on any other design model
+#: ``make_controller`` raises ValueError naming its preset, so a benchmark skips them there.
+NONLINEAR_ONLY: tuple[str, ...] = ("ndi-nonlinear",)
 
 
 def make_controller(name: str, design_model: DesignModel, **gains) -> Controller:
@@ -63,7 +72,7 @@ def make_controller(name: str, design_model: DesignModel, **gains) -> Controller
 
 
 __all__ = [
-    "CONTROLLERS", "AdaptiveNDI", "CascadedPID", "Controller", "HybridNDI", "IncrementalNDI",
-    "LQRIntegral",
-    "NominalNDI", "RepairedHybridNDI", "SlidingModeNDI", "make_controller",
+    "CONTROLLERS", "NONLINEAR_ONLY", "AdaptiveNDI", "CascadedPID", "Controller", "HybridNDI",
+    "IncrementalNDI", "LQRIntegral",
+    "NominalNDI", "NonlinearNDI", "RepairedHybridNDI", "SlidingModeNDI", "make_controller",
 ]  # fmt: skip

@@ -17,6 +17,8 @@ class Scalar:
     """Backend for one environment: Python floats."""
 
     tanh = staticmethod(math.tanh)
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
 
     @staticmethod
     def sign(v: float) -> float:
@@ -35,6 +37,8 @@ class Vector:
     """Backend for a batch: ``(n,)`` numpy columns (parameters may be floats)."""
 
     tanh = staticmethod(np.tanh)
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
     sign = staticmethod(np.sign)
     where = staticmethod(np.where)
 

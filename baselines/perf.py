@@ -57,14 +57,16 @@ def controller_latency_figures(
     Two records per controller: one observation (``us``) and a batch of ``n_batch``
     observations (``us/env``, the batch time divided by ``n_batch``).
     """
-    from baselines import CONTROLLERS, make_controller
+    from baselines import CONTROLLERS, NONLINEAR_ONLY, make_controller
 
     names = list(CONTROLLERS) if names is None else list(names)
-    env = gym.make(hfv_gym.ENV_ID, scenario=scenario)
-    design = env.unwrapped.design_model()
     records = []
     for name in names:
-        controller = make_controller(name, design)
+        # a controller of the nonlinear winged cone is timed on the linearization it refuses
+        # nothing on: HFV-v1 with the wc-m15 preset
+        kwargs = {"preset": "wc-m15"} if name in NONLINEAR_ONLY else {}
+        env = gym.make(hfv_gym.ENV_ID, scenario=scenario, **kwargs)
+        controller = make_controller(name, env.unwrapped.design_model())
         obs, _ = env.reset(seed=0)
         state, start = None, np.array([True])
         for _ in range(warmup_steps):
@@ -88,5 +90,5 @@ def controller_latency_figures(
                                single * 1e6, SINGLE_TARGET_US))  # fmt: skip
         records.append(_record(f"predict latency, {label}, batch of {n_batch}, per environment",
                                "us/env", batched * 1e6 / n_batch, BATCHED_TARGET_US))  # fmt: skip
-    env.close()
+        env.close()
     return records

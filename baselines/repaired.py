@@ -151,8 +151,9 @@ class ResidualSlidingModeObserver:
             d_hat.append(self.phi1[i] * sw + w)
         return d_hat, d_hat_dot, s_new, w_new
 
-    def finish(self, x, s, w, d_hat, d_hat_dot, u, dS) -> list:
-        """Next block: the state predicted for the next step from the applied input ``u``."""
+    def finish(self, x, s, w, d_hat, d_hat_dot, u, dS, xp=None) -> list:
+        """Next block: the state predicted for the next step from the applied input ``u``
+        (``xp``, the backend, for a subclass whose prediction needs more than arithmetic)."""
         Phi_x = mat_vec(self.model.Phi.at(dS), x)
         G = self.model.Gamma.at(dS)
         x_pred = [Phi_x[0] + G[0] * u, Phi_x[1] + G[1] * u, Phi_x[2] + G[2] * u]
@@ -165,6 +166,9 @@ class RepairedHybridNDI(Controller):
     measured figures."""
 
     label = "repaired-hybrid-ndi (repair)"
+    #: Run the hedged law of the actuated design on the instant elevator too (its position limit
+    #: is then what the hedge holds the reference model back for). Off for the repair.
+    hedge_ideal_elevator: bool = False
 
     def __init__(
         self,
@@ -187,7 +191,9 @@ class RepairedHybridNDI(Controller):
         self.omega0 = float(g.omega)
         self.omega_hvs = float(g.omega_hvs)
         self.two_zeta = 2.0 * float(g.zeta)
-        if self.actuated:
+        #: The hedged law of "The actuated design" (module docstring) is the one that runs.
+        self.hedged = self.actuated or self.hedge_ideal_elevator
+        if self.hedged:
             if self.mrac is not None:
                 raise ValueError(
                     "RepairGains: the actuated design runs without the adaptation "
@@ -204,7 +210,7 @@ class RepairedHybridNDI(Controller):
 
     def _fresh(self, sig: Signals, xp) -> list:
         columns = self.observer.fresh(sig.x)
-        if self.actuated:
+        if self.hedged:
             zero = 0.0 * sig.elevator
             servo = [sig.elevator, zero] if self.servo is not None else []
             return columns + servo + [zero] * self.delay + [sig.x[2], zero]
@@ -213,7 +219,7 @@ class RepairedHybridNDI(Controller):
         return columns
 
     def _step(self, sig: Signals, columns: list, xp):
-        if self.actuated:
+        if self.hedged:
             return self._step_actuated(sig, columns, xp)
         model = self.model
         x, dS = sig.x, sig.dS
@@ -225,7 +231,7 @@ class RepairedHybridNDI(Controller):
         omega = self.omega0 + self.omega_hvs * dS  # harmonic gain
         theta_rate = x[1] + d_hat[2]  # thetadot = q + d_3
         nu = -self.two_zeta * omega * theta_rate - omega * omega * (x[2] - sig.x_c[2])
-        u = (nu - A_q_x - d_hat[1] - d_hat_dot[2]) / B[1]  # relative-degree-2 inversion
+        u = self._invert(nu, x, A_q_x, B[1], d_hat[1], d_hat_dot[2], dS, xp)
         if self.mrac is None:
             delta_e = u
             u_eff = self.applied_deflection(delta_e, sig, xp)
@@ -236,7 +242,7 @@ class RepairedHybridNDI(Controller):
             delta_e = feedback + theta2 * u
             u_eff = (self.applied_deflection(delta_e, sig, xp) - feedback) / theta2
             tail = self.mrac.finish(x, e1, theta1, theta2, u_eff, dS, d_hat)
-        return delta_e, self.observer.finish(x, s, w, d_hat, d_hat_dot, u_eff, dS) + tail
+        return delta_e, self.observer.finish(x, s, w, d_hat, d_hat_dot, u_eff, dS, xp) + tail
 
     def _step_actuated(self, sig: Signals, columns: list, xp):
         """The law for a servo and a delay: see "The actuated design" in the module docstring."""
@@ -265,7 +271,7 @@ class RepairedHybridNDI(Controller):
         theta_rate = x[1] + d_hat[2]
         nu = (nu_r - self.two_zeta * omega * (theta_rate - thetadot_r)
               - omega * omega * (x[2] - theta_r))  # fmt: skip
-        u_des = (nu - A_q_x - d_hat[1] - d_hat_dot[2]) / B[1]
+        u_des = self._invert(nu, x, A_q_x, B[1], d_hat[1], d_hat_dot[2], dS, xp)
         lim = self.elevator_limit
         if self.servo is not None:  # what the servo can follow, and what it will give
             band = self.servo.linear_range
@@ -275,7 +281,8 @@ class RepairedHybridNDI(Controller):
         else:
             u = xp.clip(u_des, -lim, lim)
             ubar = u
-        nu_h = B[1] * (u_des - ubar)  # pseudo-control hedge: the acceleration not delivered
+        # pseudo-control hedge: the acceleration not delivered
+        nu_h = self._effectiveness(x, B[1], dS) * (u_des - ubar)
         thetadot_r = thetadot_r + self.dt * (nu_r - nu_h)
         theta_r = theta_r + self.dt * thetadot_r
         # the observer's input over the step after the measurement: the servo's mean deflection
@@ -285,8 +292,18 @@ class RepairedHybridNDI(Controller):
             servo_cols = [delta, rate]
         else:
             u_obs, servo_cols = first, []
-        block = self.observer.finish(x_m, s, w, d_hat, d_hat_dot, u_obs, dS)
+        block = self.observer.finish(x_m, s, w, d_hat, d_hat_dot, u_obs, dS, xp)
         return u, block + servo_cols + commands[1:] + [theta_r, thetadot_r]
+
+    def _invert(self, nu, x, A_q_x, B_q, d_2, d_3dot, dS, xp):
+        """The relative-degree-2 inversion: the deflection for ``thetaddot = nu`` on the linear
+        row q of eq 26 with the estimated ``d_2`` and ``d_3dot``. A subclass inverting another
+        model of ``qdot`` overrides it (and :meth:`_effectiveness`)."""
+        return (nu - A_q_x - d_2 - d_3dot) / B_q
+
+    def _effectiveness(self, x, B_q, dS):
+        """``d qdot / d delta`` of the inverted model: the hedge's acceleration per radian."""
+        return B_q
 
     def diagnostics(self, state):
         if state is None:

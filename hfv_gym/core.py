@@ -180,6 +180,14 @@ class DesignModel:
     actuator: Actuator  # the nominal elevator servo
     sensor_delay_steps: int  # the nominal measurement delay, steps
     tracked: tuple[bool, bool, bool]  # channels the task tracks
+    #: The winged-cone flight condition (a name of ``hfv_gym.winged_cone.CONDITIONS``) whose trim
+    #: ``params`` linearizes, set by ``hfv_gym/HFVWingedCone-v0``; None where the design model
+    #: is not the winged cone's (the paper's presets). A controller that inverts the nonlinear
+    #: model (``baselines``' ``ndi-nonlinear``) needs it to know the trim (V, h, alpha*, delta_e*).
+    flight_condition: str | None = None
+    #: That trim was solved with the optional elevator lift (``HFVWingedCone-v0``'s
+    #: ``elevator_lift``); meaningful only with ``flight_condition``.
+    elevator_lift: bool = False
 
     @property
     def elevator_limit(self) -> float:

@@ -9,15 +9,33 @@ from baselines_support import make_env, rollout
 
 import baselines
 import hfv_gym
-from baselines import CONTROLLERS, make_controller
+from baselines import CONTROLLERS, NONLINEAR_ONLY, make_controller
 
 NAMES = list(CONTROLLERS)
 SCENARIO = "pitch-hybrid"
 
 
 @pytest.fixture(scope="module")
-def design():
-    return make_env(SCENARIO).unwrapped.design_model()
+def designs():
+    """The table2 design, and HFV-v1 on the wc-m15 preset for the controllers that need a
+    winged-cone design model (``NONLINEAR_ONLY``; they refuse table2, tested elsewhere)."""
+    return {
+        "table2": make_env(SCENARIO).unwrapped.design_model(),
+        "wc-m15": make_env(SCENARIO, preset="wc-m15").unwrapped.design_model(),
+    }
+
+
+@pytest.fixture(scope="module")
+def design(designs):
+    return designs["table2"]
+
+
+def env_kwargs(name: str) -> dict:
+    return {"preset": "wc-m15"} if name in NONLINEAR_ONLY else {}
+
+
+def design_of(name: str, designs):
+    return designs["wc-m15" if name in NONLINEAR_ONLY else "table2"]
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +49,7 @@ def observations():
 def test_registry_names_classes_and_labels():
     assert NAMES == [
         "ndi-nominal", "ndi-adaptive", "ndi-smo", "ndi-hybrid",
-        "repaired-hybrid-ndi", "lqr-integral", "pid-cascade", "indi",
+        "repaired-hybrid-ndi", "lqr-integral", "pid-cascade", "indi", "ndi-nonlinear",
     ]  # fmt: skip
     for name, cls in CONTROLLERS.items():
         expected = name + " (repair)" if name == "repaired-hybrid-ndi" else name
@@ -56,8 +74,8 @@ def test_controller_needs_a_design_model():
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_predict_shapes_dtype_range(name, design, observations):
-    c = make_controller(name, design)
+def test_predict_shapes_dtype_range(name, designs, observations):
+    c = make_controller(name, design_of(name, designs))
     obs = observations[5]
     a1, s1 = c.predict(obs[0])
     assert a1.shape == (1,) and a1.dtype == np.float32 and np.all(np.abs(a1) <= 1.0)
@@ -72,9 +90,9 @@ def test_predict_shapes_dtype_range(name, design, observations):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_batched_equals_single_per_environment(name, design, observations):
+def test_batched_equals_single_per_environment(name, designs, observations):
     """One batched call per step gives, row by row, what one single call per environment gives."""
-    c = make_controller(name, design)
+    c = make_controller(name, design_of(name, designs))
     batch_state, single_states = None, [None, None, None]
     for k in range(observations.shape[0]):
         start_b = np.full(3, k == 0)
@@ -91,8 +109,8 @@ def test_batched_equals_single_per_environment(name, design, observations):
 
 
 @pytest.mark.parametrize("name", [n for n in NAMES if CONTROLLERS[n].__name__ != "NominalNDI"])
-def test_episode_start_resets_only_its_row(name, design, observations):
-    c = make_controller(name, design)
+def test_episode_start_resets_only_its_row(name, designs, observations):
+    c = make_controller(name, design_of(name, designs))
     state = None
     for k in range(10):
         _, state = c.predict(observations[k], state)
@@ -107,8 +125,8 @@ def test_episode_start_resets_only_its_row(name, design, observations):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_bad_observations_and_states_raise(name, design, observations):
-    c = make_controller(name, design)
+def test_bad_observations_and_states_raise(name, designs, observations):
+    c = make_controller(name, design_of(name, designs))
     obs = observations[3, 0].astype(float)
     bad = obs.copy()
     bad[4] = np.nan
@@ -127,17 +145,18 @@ def test_bad_observations_and_states_raise(name, design, observations):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_evaluate_policy_runs_unchanged(name, design):
+def test_evaluate_policy_runs_unchanged(name, designs):
     """stable-baselines3's evaluator on the single env (it wraps it in DummyVecEnv) and on a
     DummyVecEnv of two: the controller is passed as the model, unchanged."""
     evaluation = pytest.importorskip("stable_baselines3.common.evaluation")
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    c = make_controller(name, design)
+    c = make_controller(name, design_of(name, designs))
 
     def short_env():
-        return Monitor(gym.make(hfv_gym.ENV_ID, scenario=SCENARIO, max_episode_steps=60))
+        return Monitor(gym.make(hfv_gym.ENV_ID, scenario=SCENARIO, max_episode_steps=60,
+                                **env_kwargs(name)))  # fmt: skip
 
     rewards, lengths = evaluation.evaluate_policy(
         c, short_env(), n_eval_episodes=2, return_episode_rewards=True

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from baselines_support import make_env, rollout
 
-from baselines import CONTROLLERS, make_controller
+from baselines import CONTROLLERS, NONLINEAR_ONLY, make_controller
 from baselines.gains import (
     NDIGains,
     ObserverGains,
@@ -44,7 +44,17 @@ TAIL = 0.5  # s over which the theta error is bounded
 
 
 def test_the_registry_is_split_into_literal_and_feasible_controllers():
-    assert sorted(LITERAL + FEASIBLE) == sorted(CONTROLLERS)
+    assert sorted(LITERAL + FEASIBLE + NONLINEAR_ONLY) == sorted(CONTROLLERS)
+
+
+@pytest.mark.parametrize("condition", CONDITIONS)
+@pytest.mark.parametrize("name", NONLINEAR_ONLY)
+def test_nonlinear_only_controller_refuses_the_paper_presets(name, condition):
+    """Every condition here is a paper preset (table2 or remark1): a controller of the nonlinear
+    winged cone has no model to invert there, and says which preset it was given."""
+    preset = CONDITIONS[condition].get("preset", "table2")
+    with pytest.raises(ValueError, match=f"'{preset}'"):
+        make_controller(name, design_for(condition))
 
 
 def design_for(condition: str):

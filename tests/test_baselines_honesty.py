@@ -1,4 +1,9 @@
-"""A controller sees the nominal design model and the observations, never the hidden draw."""
+"""A controller sees the nominal design model and the observations, never the hidden draw.
+
+The controllers that need a winged-cone design model (``baselines.NONLINEAR_ONLY``) are checked
+on HFV-v1 with the ``wc-m15`` preset here, and on ``HFVWingedCone-v0`` in
+``tests/test_baselines_nonlinear.py``.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,7 @@ import numpy as np
 import pytest
 from baselines_support import make_env, rollout
 
-from baselines import CONTROLLERS, make_controller
+from baselines import CONTROLLERS, NONLINEAR_ONLY, make_controller
 from hfv_gym.scenarios import SCENARIOS
 
 SCENARIO = "pitch-hybrid"
@@ -22,10 +27,10 @@ def recorded_observations():
     return rollout(c, SCENARIO, seed=3, steps=300)["obs"]
 
 
-def env_with_hidden_draw(**changes):
+def env_with_hidden_draw(env_kwargs=None, **changes):
     """An environment reset with a forced draw: the scenario's sample with fields replaced."""
     draw = SCENARIOS[SCENARIO].sample(np.random.default_rng(11))
-    env = make_env(SCENARIO)
+    env = make_env(SCENARIO, **(env_kwargs or {}))
     env.reset(seed=0, options={"draw": dataclasses.replace(draw, **changes)})
     assert env.unwrapped.draw.inertia == changes.get("inertia", draw.inertia)
     return env
@@ -33,9 +38,10 @@ def env_with_hidden_draw(**changes):
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
 def test_same_observations_same_actions_whatever_the_hidden_draw(name, recorded_observations):
-    env_a = env_with_hidden_draw(inertia=0.8 * 65073.8, d_mu=-4.0 * np.pi / 180,
+    kwargs = {"preset": "wc-m15"} if name in NONLINEAR_ONLY else {}
+    env_a = env_with_hidden_draw(kwargs, inertia=0.8 * 65073.8, d_mu=-4.0 * np.pi / 180,
                                  disturbance_amplitude=(0.0, 0.0, 0.0))  # fmt: skip
-    env_b = env_with_hidden_draw(inertia=1.2 * 65073.8, d_mu=4.0 * np.pi / 180,
+    env_b = env_with_hidden_draw(kwargs, inertia=1.2 * 65073.8, d_mu=4.0 * np.pi / 180,
                                  disturbance_amplitude=(0.1, 0.1, 0.1))  # fmt: skip
     assert env_a.unwrapped.draw != env_b.unwrapped.draw
     design_a, design_b = env_a.unwrapped.design_model(), env_b.unwrapped.design_model()

@@ -11,6 +11,7 @@ autoreset happens inside the pass.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -215,8 +216,11 @@ class WingedConeVectorEnv(gym.vector.VectorEnv):
 
     def design_model(self) -> DesignModel:
         """The nominal design model: the linear preset of the trim (``wc-m15`` at Mach 15),
-        nominal inertia, ``d_mu* = 0``, for the classical controllers of ``baselines``."""
-        return design_model(self.config)
+        nominal inertia, ``d_mu* = 0``, for the classical controllers of ``baselines``; it names
+        the flight condition (and the elevator-lift option) of the trim, which a controller of
+        the nonlinear model needs."""
+        return dataclasses.replace(design_model(self.config), flight_condition=self.condition,
+                                   elevator_lift=self.elevator_lift)  # fmt: skip
 
     @property
     def draws(self) -> DrawBatch:
