@@ -27,15 +27,24 @@ import sys
 import time
 from pathlib import Path
 
-from benchmarks.policies import check_names, make_policy, plugin_of, valid_names
+from benchmarks.policies import (
+    check_names,
+    make_policy,
+    plugin_of,
+    runs_on,
+    valid_names,
+    winged_cone_condition,
+)
+from benchmarks.rollout import plant_design_model
 from benchmarks.runner import (
     ResultStore,
     make_executor,
     make_units,
     run_units,
     source_fingerprint,
+    winged_cone_not_buildable,
 )
-from benchmarks.suite import SWEEPS, Suite, get_suite, scenario_suite
+from benchmarks.suite import PLANTS, SWEEPS, Suite, get_suite, scenario_suite
 from hfv_gym.core import design_model, make_config
 from hfv_gym.scenario_file import load_scenario
 from hfv_gym.util.atomic import atomic_write
@@ -125,13 +134,20 @@ def cmd_run(args) -> int:
         )
     # Fail fast, before any work: unknown names, agents for another space, a controller that
     # cannot be built on one of the design models the cells will build it on.
-    designs = dict.fromkeys(design_model(make_config(s.scenario)) for s in suite.scenarios)
+    # On the winged-cone group a design method that fails on that vehicle is reported instead.
     for name in policies:
+        designs = dict.fromkeys(plant_design_model(s.plant, s.scenario) for s in suite.scenarios
+                                if runs_on(name, s.scenario, s.plant)
+                                and not winged_cone_condition(s.scenario, s.plant))  # fmt: skip
         for design in designs:
             make_policy(name, design)
+    not_run = winged_cone_not_buildable(suite, policies)
+    for name, entry in not_run.items():
+        print(f"{name}: not run on {len(entry['scenarios'])} winged-cone scenario(s), its design "
+              f"fails there ({entry['reason']})", file=sys.stderr)  # fmt: skip
     out = Path(args.out or f"results/{suite.name}")
     out.mkdir(parents=True, exist_ok=True)
-    units = make_units(suite, policies)
+    units = make_units(suite, policies, skip={p: set(e["scenarios"]) for p, e in not_run.items()})
     print(
         f"suite {suite.name}: {len(suite.scenarios)} scenarios x {len(policies)} policies = "
         f"{len(units)} units -> {out}",
@@ -172,26 +188,15 @@ def cmd_run(args) -> int:
                 "seeds": list(s.seeds),
                 "description": s.scenario.description,
                 "constraints": dataclasses.asdict(s.scenario.constraints),
+                "plant": s.plant,
             }
             for s in suite.scenarios
         },
         "seeds_summary": ", ".join(
             sorted({f"{s.seeds[0]}..{s.seeds[-1]} ({len(s.seeds)})" for s in suite.scenarios})
         ),
-        "sweeps": [
-            {
-                "name": name,
-                "label": label,
-                "unit": unit,
-                "scenarios": [
-                    {"key": s.key, "value": s.value, "source": s.same_as or s.key}
-                    for s in suite.scenarios
-                    if s.sweep == name
-                ],
-            }
-            for name, (label, unit, *_) in SWEEPS.items()
-            if any(s.sweep == name for s in suite.scenarios)
-        ],
+        "sweeps": sweeps_metadata(suite),
+        "not_run": not_run,
         "versions": versions(),
         "workers": args.workers,
         "executor": f"ray at {args.ray}" if args.ray else f"{args.workers} local process(es)",
@@ -214,6 +219,22 @@ def cmd_run(args) -> int:
         f"report: {out / 'report.md'}"
     )
     return 0
+
+
+def sweeps_metadata(suite: Suite) -> list[dict]:
+    """The suite's sweeps for the report's envelopes: one entry per sweep and plant (the
+    theta-step envelope runs on both), its points and the scenario whose results each uses."""
+    out = []
+    for name, (label, unit, *_) in SWEEPS.items():
+        for plant in PLANTS:
+            points = [s for s in suite.scenarios if s.sweep == name and s.plant == plant]
+            if points:
+                out.append({
+                    "name": name, "label": label, "unit": unit, "plant": plant,
+                    "scenarios": [{"key": s.key, "value": s.value, "source": s.same_as or s.key}
+                                  for s in points],
+                })  # fmt: skip
+    return out
 
 
 def margins_design(suite: Suite):

@@ -250,14 +250,66 @@ def make_all(folder: Path, df, traces, meta: dict) -> dict[str, str]:
         made["pitch_hybrid.png"] = (
             "pitch-hybrid (the feasible theta task), every policy, first seed"
         )
+    by_name: dict[str, dict[str, dict]] = {}
     for sweep in meta.get("sweeps", []):
-        name = f"envelope_{sweep['name']}.png"
+        by_name.setdefault(sweep["name"], {})[sweep.get("plant", "linear")] = sweep
+    for sweep_name, plants in by_name.items():
+        name = f"envelope_{sweep_name}.png"
+        if len(plants) > 1:  # the same sweep on the linear model and the winged cone
+            if fig_plant_envelope(folder / name, df, plants, meta):
+                sweep = next(iter(plants.values()))
+                made[name] = (f"Linear model against its nonlinear truth: theta IAE and loss "
+                              f"of control against the {sweep['label']}, both plants")  # fmt: skip
+            continue
+        sweep = next(iter(plants.values()))
         if fig_envelope(folder / name, df, sweep, meta):
             made[name] = (f"Robustness envelope: theta IAE against {sweep['label']} on "
                           f"{_sweep_base(sweep)}")
     return made
 
 
+def fig_plant_envelope(path: Path, df, plants: dict[str, dict], meta: dict) -> bool:
+    """One sweep on two plants: median theta IAE (left) and the fraction of episodes that lost
+    control (right) against the swept value, per policy: solid on the nonlinear winged cone,
+    dashed on its linearization, in the policy's colour."""
+    series = {}
+    for plant, sweep in plants.items():
+        keys = {s.get("source", s["key"]): s["value"] for s in sweep["scenarios"]}
+        d = df[df.scenario.isin(keys)].copy()
+        d["x"] = d.scenario.map(keys)
+        series[plant] = d
+    if all(d.empty for d in series.values()):
+        return False
+    sweep = next(iter(plants.values()))
+    everyone = meta.get("policies", sorted(set(df.policy)))
+    fig, (ax_iae, ax_lost) = plt.subplots(1, 2, figsize=(12, 5))
+    dashes = {"winged-cone": "-", "linear": "--"}
+    for plant, d in series.items():
+        iae = d[(d.channel == "theta") & (d.metric == "iae")]
+        lost = d[(d.channel == "episode") & (d.metric == "loss_of_control")]
+        for policy, g in iae.groupby("policy"):
+            kw = dict(color=style(policy, everyone)["color"], linestyle=dashes.get(plant, ":"))
+            median = g.groupby("x")["value"].median().sort_index()
+            finite = np.isfinite(median)
+            ax_iae.plot(median.index[finite], median[finite], marker="o", ms=3, lw=1.3,
+                        label=f"{policy} ({plant})", **kw)  # fmt: skip
+            rate = lost[lost.policy == policy].groupby("x")["value"].mean().sort_index()
+            ax_lost.plot(rate.index, rate, marker="o", ms=3, lw=1.3, **kw)
+    ax_iae.set_yscale("log")
+    for ax in (ax_iae, ax_lost):
+        ax.set_xlabel(f"{sweep['label']} ({sweep['unit']})")
+        ax.grid(alpha=0.3, which="both")
+    ax_iae.set_ylabel("theta IAE (rad s), median over seeds (lost episodes: inf, not drawn)")
+    ax_lost.set_ylabel("fraction of episodes that lost control")
+    ax_lost.set_ylim(-0.05, 1.05)
+    ax_iae.legend(fontsize=7)
+    base = _sweep_base(sweep).split("/")[-1]
+    fig.suptitle(f"{base}, {sweep['label']} swept: nonlinear winged cone (solid) against its "
+                 "linearization at trim (dashed)", fontsize=10)  # fmt: skip
+    _save(fig, path, meta, rect=(0, 0.03, 1, 0.96))
+    return True
+
+
 def _sweep_base(sweep: dict) -> str:
-    """The scenario a sweep varies: the part of its scenarios' keys before the ``/``."""
-    return sweep["scenarios"][0]["key"].split("/")[0]
+    """The scenario a sweep varies: its scenarios' keys up to the last ``/``."""
+    return sweep["scenarios"][0]["key"].rsplit("/", 1)[0]

@@ -93,10 +93,38 @@ def observation_version(name: str) -> int:
     return 1
 
 
-def runs_on(name: str, scenario) -> bool:
-    """Whether policy ``name`` can run on ``scenario``: an agent trained on HFV-v0 (no
-    deflection sensor) does not run on a task with a servo or a measurement delay."""
-    return observation_version(name) >= scenario.min_observation_version
+def nonlinear_only() -> tuple[str, ...]:
+    """Policies designed on the winged cone's nonlinear fits (``baselines.NONLINEAR_ONLY``):
+    they have no model of another vehicle to run on."""
+    return tuple(getattr(importlib.import_module("baselines"), "NONLINEAR_ONLY", ()))
+
+
+def winged_cone_condition(scenario, plant: str = "linear") -> bool:
+    """Whether a cell flies the winged cone's trim: the nonlinear plant, or its linearization
+    (the ``wc-m15`` preset, :data:`benchmarks.suite.WINGED_CONE_PRESET`)."""
+    from benchmarks.suite import WINGED_CONE_PRESET
+
+    return plant == "winged-cone" or scenario.preset == WINGED_CONE_PRESET
+
+
+def runs_on(name: str, scenario, plant: str = "linear") -> bool:
+    """Whether policy ``name`` runs on ``scenario`` on ``plant``.
+
+    - An agent trained on HFV-v0 (no deflection sensor) does not run on a task with a servo or
+      a measurement delay (``Scenario.min_observation_version``).
+    - The winged cone observes HFV-v1's layout only, so an HFV-v0 agent does not run on it; nor
+      on its linearization (the ``wc-m15`` cells), so that every policy of the winged-cone
+      group has both sides of the comparison. An HFV-v1 agent runs on both (the observation is
+      the same entry for entry; it was trained on the ``table2`` vehicle, so it flies another
+      vehicle there, as every controller built for ``table2`` would).
+    - A policy of ``baselines.NONLINEAR_ONLY`` runs on the winged-cone cells only (either
+      plant), not on the ``table2`` ones.
+    """
+    on_wc = winged_cone_condition(scenario, plant)
+    if name in nonlinear_only():
+        return on_wc
+    needed = max(scenario.min_observation_version, 1 if on_wc else 0)
+    return observation_version(name) >= needed
 
 
 def make_policy(name: str, design_model: DesignModel):

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.policies import REFERENCE_POLICY
+from benchmarks.suite import THETA_STEP_BASE, WINGED_CONE_PREFIX
 from hfv_gym.metrics import DEG, HIGHER_IS_BETTER
 from hfv_gym.stats import paired_difference, summarize
 
@@ -314,7 +315,7 @@ def scenario_lines(summary: pd.DataFrame, skip: str = HEADLINE_SCENARIO) -> str:
 def alias_note(meta: dict) -> str:
     """Sweep points identical to the base scenario were not run twice: say which."""
     same = [
-        f"`{s['key']}`"
+        f"`{s['key']}` (as `{s['source']}`)"
         for sweep in meta.get("sweeps", [])
         for s in sweep["scenarios"]
         if s.get("source", s["key"]) != s["key"]
@@ -322,9 +323,161 @@ def alias_note(meta: dict) -> str:
     if not same:
         return ""
     return (
-        f"{', '.join(same)}: identical to `{HEADLINE_SCENARIO}`, so the envelopes use its results "
+        f"{', '.join(same)}: identical to the scenario named, so the envelopes use its results "
         "at those points."
     )
+
+
+# -- the winged cone: the linear model against its nonlinear truth ------------------------------
+
+#: A linear design "holds" at a point of the theta-step envelope when no nonlinear episode lost
+#: control and the nonlinear median theta IAE is within this fraction of the linear one's.
+HOLD_TOLERANCE = 0.25
+
+
+def winged_cone_pairs(summary: pd.DataFrame) -> list[tuple[str, str, str]]:
+    """``(name, linear key, nonlinear key)`` of every winged-cone scenario run on both plants
+    (``wc-linear/<name>`` and ``wc/<name>``, :data:`benchmarks.suite.WINGED_CONE_PREFIX`)."""
+    lin, nonlin = WINGED_CONE_PREFIX["linear"] + "/", WINGED_CONE_PREFIX["winged-cone"] + "/"
+    ran = set(summary["scenario"])
+    return [(k[len(nonlin):], lin + k[len(nonlin):], k) for k in dict.fromkeys(summary["scenario"])
+            if k.startswith(nonlin) and lin + k[len(nonlin):] in ran]  # fmt: skip
+
+
+def _iae_and_lost(summary, scenario, policy):
+    """(median theta IAE, episodes lost, episodes) of ``policy`` on ``scenario``, or None."""
+    iae = _cell(summary, scenario, policy, "theta", "iae")
+    if iae is None:
+        return None
+    loc = _cell(summary, scenario, policy, "episode", "loss_of_control")
+    n = int(loc["n"]) if loc is not None else int(iae["n"])
+    lost = int(round(loc["mean"] * loc["n"])) if loc is not None else 0
+    return float(iae["median"]), lost, n
+
+
+def _ratio(nonlinear: float, linear: float) -> str:
+    if not (math.isfinite(nonlinear) and math.isfinite(linear)) or linear <= 0:
+        return "n/a"
+    return f"{nonlinear / linear:.3g}"
+
+
+def _step_of(name: str) -> float | None:
+    """The theta step (deg) of an envelope point's name (``pitch-nominal/theta_step=3``)."""
+    marker = "/theta_step="
+    return float(name.split(marker)[1]) if marker in name else None
+
+
+def winged_cone_table(summary: pd.DataFrame) -> str:
+    """Per policy and scenario of the group (the envelope's points excluded): theta IAE and
+    loss of control on the linear model and on the nonlinear winged cone, side by side."""
+    pairs = [p for p in winged_cone_pairs(summary) if _step_of(p[0]) is None]
+    if not pairs:
+        return ""
+    lines = [
+        "| policy | scenario | theta IAE, linear (rad s) | theta IAE, nonlinear (rad s) | "
+        "nonlinear / linear | lost, linear | lost, nonlinear |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for policy in policy_order(summary, pairs[0][2]):
+        for name, lin, nonlin in pairs:
+            a, b = _iae_and_lost(summary, lin, policy), _iae_and_lost(summary, nonlin, policy)
+            if a is None or b is None:
+                continue
+            lines.append(_row([policy, name, fmt(a[0]), fmt(b[0]), _ratio(b[0], a[0]),
+                               f"{a[1]}/{a[2]}", f"{b[1]}/{b[2]}"]))  # fmt: skip
+    return "\n".join(lines)
+
+
+def theta_step_envelope(summary: pd.DataFrame) -> dict[str, list[tuple]]:
+    """Per policy, ``(step deg, linear (iae, lost, n), nonlinear (iae, lost, n))`` over the
+    theta-step envelope, by step."""
+    points = sorted((_step_of(name), lin, nonlin) for name, lin, nonlin in
+                    winged_cone_pairs(summary) if _step_of(name) is not None)  # fmt: skip
+    out: dict[str, list[tuple]] = {}
+    for policy in policy_order(summary, points[0][2] if points else HEADLINE_SCENARIO):
+        rows = [(step, _iae_and_lost(summary, lin, policy), _iae_and_lost(summary, nonlin, policy))
+                for step, lin, nonlin in points]  # fmt: skip
+        rows = [r for r in rows if r[1] is not None and r[2] is not None]
+        if rows:
+            out[policy] = rows
+    return out
+
+
+def holds_up_to(rows: list[tuple], tolerance: float = HOLD_TOLERANCE) -> float | None:
+    """The largest step up to which every point of ``rows`` (:func:`theta_step_envelope`'s)
+    holds on the nonlinear plant, None if the smallest does not."""
+    held = None
+    for step, (lin_iae, _, _), (nl_iae, nl_lost, _) in rows:
+        finite = math.isfinite(nl_iae) and math.isfinite(lin_iae)
+        if nl_lost or not finite or nl_iae > (1.0 + tolerance) * lin_iae:
+            break
+        held = step
+    return held
+
+
+def theta_step_table(summary: pd.DataFrame) -> str:
+    """The theta-step envelope as a table: per policy and step, the median theta IAE on the
+    linear and the nonlinear plant (with the episodes lost), and how far each design holds."""
+    envelope = theta_step_envelope(summary)
+    if not envelope:
+        return ""
+    steps = sorted({r[0] for rows in envelope.values() for r in rows})
+    lines = [
+        _row(["policy", *[f"{s:g} deg: linear / nonlinear" for s in steps], "holds up to"]),
+        "|---" * (len(steps) + 2) + "|",
+    ]
+    for policy, rows in envelope.items():
+        by_step = {r[0]: r for r in rows}
+        cells = []
+        for step in steps:
+            if step not in by_step:
+                cells.append("")
+                continue
+            _, (a, a_lost, n), (b, b_lost, _) = by_step[step]
+            lost = f" ({a_lost}/{n}, {b_lost}/{n} lost)" if a_lost or b_lost else ""
+            cells.append(f"{fmt(a)} / {fmt(b)}{lost}")
+        held = holds_up_to(rows)
+        cells.append("below the smallest step" if held is None else f"{held:g} deg")
+        lines.append(_row([policy, *cells]))
+    return "\n".join(lines)
+
+
+def winged_cone_section(summary: pd.DataFrame, meta: dict | None = None) -> list[str]:
+    """The report's section "Linear model against its nonlinear truth", empty without the
+    winged-cone group's cells; with the policies whose design failed there (``meta["not_run"]``,
+    :func:`benchmarks.runner.winged_cone_not_buildable`)."""
+    table, envelope = winged_cone_table(summary), theta_step_table(summary)
+    if not table and not envelope:
+        return []
+    not_run = (meta or {}).get("not_run") or {}
+    failed = [f"`{p}` ({e['reason']})" for p, e in not_run.items()]
+    parts = [
+        "## Linear model against its nonlinear truth",
+        "",
+        "Every policy flies the same scenarios, seeds and draws twice: on the nonlinear winged "
+        "cone at its Mach 15 trim (`wc/...`, `hfv_gym/HFVWingedCone-v0`) and on its "
+        "linearization there (`wc-linear/...`, HFV-v1 on the `wc-m15` preset), each built on "
+        "the same design model, that linearization (`docs/winged-cone.md`). Median theta IAE "
+        "over seeds; lost: episodes that lost control, of those run.",
+        "",
+    ]
+    if table:
+        parts += [table, ""]
+    if envelope:
+        parts += [
+            f"**The theta-step envelope** (`{THETA_STEP_BASE}` with a theta step of 1-10 deg): "
+            "median theta IAE on the linear / the nonlinear plant. A design *holds* at a step "
+            "when no nonlinear episode lost control and its nonlinear median IAE is within "
+            f"{HOLD_TOLERANCE:.0%} of the linear one; \"holds up to\" is the largest step of "
+            "the sweep up to which it holds at every step.",
+            "",
+            envelope,
+            "",
+        ]
+    if failed:
+        parts += ["Not run on the group, their design failing on the `wc-m15` linearization: "
+                  + "; ".join(failed) + ".", ""]  # fmt: skip
+    return parts
 
 
 def table4(df: pd.DataFrame, scenario: str = "paper-hybrid") -> dict[str, dict[str, float]]:
@@ -658,6 +811,7 @@ def report_markdown(df, summary, paired, meta, figures_made: dict[str, str], mar
         "",
         alias_note(meta),
         "",
+        *winged_cone_section(summary, meta),
         f"## Constraints ({head})",
         "",
         "Median [95 % CI] over seeds. " + constraint_note(meta, head),

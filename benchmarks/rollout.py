@@ -6,6 +6,12 @@ sub-environment per seed, reset with exactly those seeds, so every policy meets 
 with stable-baselines3's ``predict(observation, state, episode_start, deterministic)``.
 :func:`rollout_batch` runs several (scenario, seeds) jobs in lockstep with one ``predict`` call
 per step for all of them (the benchmark suite's units); each job's record is the same as alone.
+
+A job names its plant (:data:`benchmarks.suite.PLANTS`): ``"linear"``, HFV-v1's
+:class:`~hfv_gym.vector_env.HFVVectorEnv` on the scenario's preset, or ``"winged-cone"``, the
+nonlinear :class:`~hfv_gym.winged_cone.vector_env.WingedConeVectorEnv` at its Mach 15 trim. Both
+draw an episode from its seed by the same counter-based streams, so a seed is the same inertia,
+``d_mu*``, disturbance and commands on either.
 """
 
 from __future__ import annotations
@@ -16,7 +22,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from benchmarks.suite import PLANTS, WINGED_CONE_PRESET
 from hfv_gym.constraints import Constraints
+from hfv_gym.core import DesignModel, EnvConfig, design_model, make_config
 from hfv_gym.params import VehicleParams
 from hfv_gym.scenarios import DrawBatch, Scenario, get_scenario
 from hfv_gym.vector_env import HFVVectorEnv
@@ -58,6 +66,7 @@ class Trajectory:
     params: VehicleParams  # the vehicle that ran (its nominal values; the draws hold the rest)
     constraints: Constraints  # the scenario's limits of the constraint metrics
     draws: DrawBatch
+    plant: str = "linear"  # the plant that ran (benchmarks.suite.PLANTS)
     diagnostics: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (T+1, N, ...)
     predict_seconds: float = 0.0  # wall time spent in policy.predict
 
@@ -70,6 +79,51 @@ class Trajectory:
         return self.alive.sum(axis=0)
 
 
+def _plant(plant: str) -> str:
+    if plant not in PLANTS:
+        raise ValueError(f"unknown plant {plant!r}; valid plants: {list(PLANTS)}")
+    return plant
+
+
+def plant_config(plant: str, scenario: str | Scenario) -> EnvConfig:
+    """The :class:`~hfv_gym.core.EnvConfig` ``plant`` builds for ``scenario``: on the winged
+    cone, the scenario on the trim's linear preset ``wc-m15`` (which the scenario must name)."""
+    scenario = get_scenario(scenario)
+    if _plant(plant) == "linear":
+        return make_config(scenario)
+    if scenario.preset != WINGED_CONE_PRESET:
+        raise ValueError(f"scenario {scenario.name!r} on the winged cone must have preset "
+                         f"{WINGED_CONE_PRESET!r} (its linearization at trim), got "
+                         f"{scenario.preset!r}")  # fmt: skip
+    from hfv_gym.winged_cone.vector_env import winged_cone_config  # numba: only when needed
+
+    return winged_cone_config(scenario, WINGED_CONE_PRESET, False)
+
+
+def plant_design_model(plant: str, scenario: str | Scenario) -> DesignModel:
+    """The design model a controller is built on for ``scenario`` on ``plant``: the linear
+    model it runs on, or on the winged cone its linearization at trim (the vector env's
+    ``design_model()``)."""
+    return design_model(plant_config(plant, scenario))
+
+
+def make_vector_env(plant: str, num_envs: int, scenario: Scenario, max_steps: int | None,
+                    observation_version: int = 1, **kwargs):  # fmt: skip
+    """The native vector environment of ``plant``; the winged cone observes HFV-v1's layout
+    only, so a policy of another observation version is refused by name."""
+    if _plant(plant) == "linear":
+        return HFVVectorEnv(num_envs=num_envs, scenario=scenario, max_episode_steps=max_steps,
+                            observation_version=observation_version, **kwargs)  # fmt: skip
+    if observation_version != 1:
+        raise ValueError(f"the winged cone has HFV-v1's observation only; the policy observes "
+                         f"HFV-v{observation_version}")  # fmt: skip
+    plant_config(plant, scenario)  # the preset check
+    from hfv_gym.winged_cone.vector_env import WingedConeVectorEnv
+
+    return WingedConeVectorEnv(num_envs=num_envs, scenario=scenario, condition=WINGED_CONE_PRESET,
+                               max_episode_steps=max_steps, **kwargs)  # fmt: skip
+
+
 def rollout(
     policy: Policy,
     scenario: str | Scenario,
@@ -78,9 +132,10 @@ def rollout(
     policy_name: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     max_steps: int | None = None,
+    plant: str = "linear",
 ) -> Trajectory:
     """Run ``policy`` deterministically on ``scenario``, one episode per seed, and record it."""
-    return rollout_batch(policy, [(scenario, seeds)], policy_name=policy_name,
+    return rollout_batch(policy, [(scenario, seeds, plant)], policy_name=policy_name,
                          env_kwargs=env_kwargs, max_steps=max_steps)[0]  # fmt: skip
 
 
@@ -92,7 +147,8 @@ def rollout_batch(
     env_kwargs: dict[str, Any] | None = None,
     max_steps: int | None = None,
 ) -> list[Trajectory]:
-    """:func:`rollout` of several ``(scenario, seeds)`` jobs in lockstep, one trajectory each.
+    """:func:`rollout` of several ``(scenario, seeds)`` or ``(scenario, seeds, plant)`` jobs in
+    lockstep, one trajectory each (the plant is ``"linear"`` where not named).
 
     Each job has its own vector environment, reset with its own seeds, exactly as in
     :func:`rollout`; only the policy is shared: every step it gets the stacked observations of all
@@ -101,12 +157,14 @@ def rollout_batch(
     trajectory equals what :func:`rollout` records for that job alone, up to floating-point
     summation order in batched matrix products.
     """
-    jobs = [(get_scenario(sc), _seeds(seeds)) for sc, seeds in jobs]
+    jobs = [_job(job) for job in jobs]
     if not jobs:
         raise ValueError("rollout_batch needs at least one (scenario, seeds) job")
     kwargs = {"observation_version": getattr(policy, "observation_version", 1), **(env_kwargs or {})}
-    venvs = [HFVVectorEnv(num_envs=len(seeds), scenario=sc, max_episode_steps=max_steps,
-                          **kwargs) for sc, seeds in jobs]  # fmt: skip
+    plants = [plant for _, _, plant in jobs]
+    jobs = [(sc, seeds) for sc, seeds, _ in jobs]
+    venvs = [make_vector_env(plant, len(seeds), sc, max_steps, **kwargs)
+             for (sc, seeds), plant in zip(jobs, plants)]  # fmt: skip
     sizes = [len(seeds) for _, seeds in jobs]
     bounds = np.cumsum([0] + sizes)
     slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
@@ -175,10 +233,18 @@ def rollout_batch(
             params=venv.config.params,
             constraints=scenario.constraints,
             draws=draws[j],
+            plant=plants[j],
             diagnostics={key: v[:cut, sl] for key, v in diagnostics.items()},
             predict_seconds=spent * len(seeds) / N,  # shared calls, split by rows
         ))  # fmt: skip
     return out
+
+
+def _job(job) -> tuple[Scenario, np.ndarray, str]:
+    if not isinstance(job, (tuple, list)) or len(job) not in (2, 3):
+        raise ValueError(f"a job is (scenario, seeds) or (scenario, seeds, plant), got {job!r}")
+    plant = job[2] if len(job) == 3 else "linear"
+    return get_scenario(job[0]), _seeds(job[1]), _plant(plant)
 
 
 def _seeds(seeds) -> np.ndarray:

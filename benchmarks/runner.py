@@ -36,10 +36,10 @@ import numpy as np
 
 from benchmarks.metrics import trajectory_rows
 from benchmarks.plugins import fingerprint
-from benchmarks.policies import make_policy, plugin_of, runs_on
-from benchmarks.rollout import rollout_batch
+from benchmarks.policies import make_policy, plugin_of, runs_on, winged_cone_condition
+from benchmarks.rollout import plant_design_model, rollout_batch
 from benchmarks.suite import Suite
-from hfv_gym.core import DesignModel, design_model, make_config
+from hfv_gym.core import DesignModel
 from hfv_gym.scenarios import Scenario
 from hfv_gym.util.atomic import atomic_write
 from hfv_gym.util.checksums import sha256_file
@@ -59,6 +59,7 @@ class Cell:
     scenario: Scenario
     seeds: tuple[int, ...]
     trace: bool = False  # keep the first seed's time series (only the chunk that holds it)
+    plant: str = "linear"  # benchmarks.suite.PLANTS
 
 
 @dataclass(frozen=True)
@@ -129,15 +130,18 @@ def policy_code(policy: str) -> str:
     return source_fingerprint() + ("" if plugin is None else f"+{fingerprint(plugin)}")
 
 
-def make_units(suite: Suite, policies: Iterable[str]) -> list[Unit]:
+def make_units(suite: Suite, policies: Iterable[str], skip: dict | None = None) -> list[Unit]:
     """The suite's work for ``policies`` in a fixed order: per policy and seed chunk, the
     scenarios in groups of ``suite.scenarios_per_unit``. Scenarios that duplicate another
-    (``same_as``) are not run again."""
+    (``same_as``) are not run again, nor those of ``skip[policy]`` (a collection of keys:
+    :func:`winged_cone_not_buildable`'s)."""
     every = [r for r in suite.scenarios if r.same_as is None]
+    skip = skip or {}
     units = []
     for policy in policies:
         code = policy_code(policy)
-        records = [r for r in every if runs_on(policy, r.scenario)]  # HFV-v0 agents: ideal only
+        records = [r for r in every if runs_on(policy, r.scenario, r.plant)
+                   and r.key not in skip.get(policy, ())]  # fmt: skip
         for g in range(0, len(records), suite.scenarios_per_unit):
             group = records[g : g + suite.scenarios_per_unit]
             n_chunks = max(math.ceil(len(r.seeds) / suite.chunk_size) for r in group)
@@ -147,12 +151,35 @@ def make_units(suite: Suite, policies: Iterable[str]) -> list[Unit]:
                         r.scenario,
                         tuple(r.seeds[j * suite.chunk_size : (j + 1) * suite.chunk_size]),
                         r.trace and j == 0,
+                        r.plant,
                     )
                     for r in group
                     if j * suite.chunk_size < len(r.seeds)
                 )
                 units.append(Unit(policy, cells, code))
     return units
+
+
+def winged_cone_not_buildable(suite: Suite, policies: Iterable[str]) -> dict[str, dict]:
+    """The policies that cannot be designed on the winged-cone group's design model (the
+    ``wc-m15`` linearization), with the scenarios they then do not run and the designer's
+    reason: ``{policy: {"scenarios": [keys], "reason": text}}``. On that other vehicle a design
+    method's failure is a finding of the benchmark, reported, not an error of the run (on every
+    other cell ``hfv-bench run`` still refuses a policy it cannot build, before any work)."""
+    out: dict[str, dict] = {}
+    for policy in policies:
+        by_design: dict[DesignModel, list[str]] = {}
+        for r in suite.scenarios:
+            if winged_cone_condition(r.scenario, r.plant) and runs_on(policy, r.scenario, r.plant):
+                by_design.setdefault(plant_design_model(r.plant, r.scenario), []).append(r.key)
+        for design, keys in by_design.items():
+            try:
+                make_policy(policy, design)
+            except Exception as err:  # noqa: BLE001 - the designer's own refusal, reported
+                entry = out.setdefault(policy, {"scenarios": [], "reason": ""})
+                entry["scenarios"] += keys
+                entry["reason"] = f"{type(err).__name__}: {err}"
+    return out
 
 
 def run_unit(unit: Unit) -> UnitResult:
@@ -163,7 +190,8 @@ def run_unit(unit: Unit) -> UnitResult:
         policy = make_policy(unit.policy, design)
         if "torch" in sys.modules:  # a learned policy: one thread, the CPU is shared
             sys.modules["torch"].set_num_threads(1)
-        jobs = [(unit.cells[j].scenario, unit.cells[j].seeds) for j in members]
+        jobs = [(unit.cells[j].scenario, unit.cells[j].seeds, unit.cells[j].plant)
+                for j in members]  # fmt: skip
         for j, trajectory in zip(members, rollout_batch(policy, jobs, policy_name=unit.policy)):
             trajectories[j] = trajectory
     rows, traces, steps, predict = [], {}, 0, 0.0
@@ -178,11 +206,13 @@ def run_unit(unit: Unit) -> UnitResult:
 
 def cells_by_design_model(cells: Iterable[Cell]) -> dict[DesignModel, list[int]]:
     """The positions of ``cells`` grouped by the design model of each cell's scenario (its
-    preset and tracked channels), in order: a controller is built on the model of the plant it
-    runs, so the cells of one group share one policy and one lockstep batch."""
+    preset and tracked channels) on its plant, in order: a controller is built on the model of
+    the plant it runs (on the winged cone, its linearization at trim), so the cells of one group
+    share one policy and one lockstep batch: a winged-cone cell and its linear twin on
+    ``wc-m15`` share one."""
     groups: dict[DesignModel, list[int]] = {}
     for j, cell in enumerate(cells):
-        groups.setdefault(design_model(make_config(cell.scenario)), []).append(j)
+        groups.setdefault(plant_design_model(cell.plant, cell.scenario), []).append(j)
     return groups
 
 

@@ -24,6 +24,14 @@ and of ``pitch-actuated`` (the actuator envelope; the design model keeps the nom
 - ``servo_frequency``: the servo's natural frequency, 15-60 rad/s;
 - ``servo_rate``: its rate limit, 20-120 deg/s;
 - ``delay``: the measurement delay, 0-3 steps.
+
+The winged-cone group (:func:`winged_cone_group`) flies ``pitch-nominal`` and ``pitch-hybrid``
+and a sweep of ``pitch-nominal``'s theta step (``theta_step``, 1-10 deg) twice, on the same
+records with the ``wc-m15`` preset: on the nonlinear winged cone (``plant="winged-cone"``,
+keys ``wc/...``) and on its linearization at the Mach 15 trim, HFV-v1 on ``wc-m15``
+(``plant="linear"``, keys ``wc-linear/...``). Both sides share the design model, the seeds and
+the draws, so each policy's two results differ by the plant alone: how far from trim a linear
+design holds on the truth it was linearized from (``docs/winged-cone.md``).
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ import dataclasses
 import hashlib
 from dataclasses import dataclass
 
-from hfv_gym.scenarios import SCENARIOS, Range, Scenario
+from hfv_gym.scenarios import DEG, SCENARIOS, Range, Scenario
 
 BASE_SCENARIOS = ("paper-nominal", "paper-hybrid", "pitch-nominal", "pitch-hybrid")
 #: The tasks of the elevator servo and its sensors (hfv_gym.actuator): the actuated table.
@@ -41,6 +49,25 @@ HELDOUT_SCENARIOS = ("heldout", "heldout-actuated")
 SWEEP_BASE = "pitch-hybrid"
 ACTUATED_SWEEP_BASE = "pitch-actuated"
 HELDOUT_SEED_BASE = 1_000_000  # held-out episodes never share a seed with the others
+#: The plants a suite scenario can name: HFV-v1's linear model (``hfv_gym.vector_env``) and the
+#: nonlinear winged cone (``hfv_gym.winged_cone``), at its Mach 15 trim.
+PLANTS = ("linear", "winged-cone")
+#: The winged-cone group: the preset of the trim's linearization, the scenarios flown on both
+#: plants, the base of the theta-step envelope, and the key prefix of each plant's side.
+WINGED_CONE_PRESET = "wc-m15"
+WINGED_CONE_SCENARIOS = ("pitch-nominal", "pitch-hybrid")
+THETA_STEP_BASE = "pitch-nominal"
+WINGED_CONE_PREFIX = {"winged-cone": "wc", "linear": "wc-linear"}
+
+
+def theta_step(s: Scenario, value_deg: float) -> Scenario:
+    """``s`` with its one command a theta step of ``value_deg`` at t = 0 (alpha_c = q_c = 0)."""
+    if len(s.commands) != 1 or s.random_commands is not None or s.tracked != (False, False, True):
+        raise ValueError(
+            f"theta_step needs a scenario with one fixed theta command, got {s.name!r}"
+        )
+    return dataclasses.replace(s, commands=((s.commands[0][0], (0.0, 0.0, value_deg * DEG)),))
+
 
 #: sweep name -> (label of the swept value, unit, function (Scenario, value) -> Scenario, base).
 #: The servo's sweeps draw the plant's servo while the scenario's nominal one (the design
@@ -82,6 +109,7 @@ SWEEPS = {
         lambda s, v: dataclasses.replace(s, sensor_delay_range=(int(v), int(v))),
         ACTUATED_SWEEP_BASE,
     ),
+    "theta_step": ("theta step", "deg", theta_step, THETA_STEP_BASE),
 }
 
 
@@ -96,6 +124,18 @@ class SuiteScenario:
     value: float | None = None  # swept value
     trace: bool = False  # keep the first seed's time series for the figures
     same_as: str | None = None  # key of an identical scenario of the suite, whose results it shares
+    plant: str = "linear"  # one of PLANTS: the linear model (HFV-v1) or the nonlinear winged cone
+
+    def __post_init__(self) -> None:
+        if self.plant not in PLANTS:
+            raise ValueError(f"scenario {self.key!r}: unknown plant {self.plant!r}; valid plants: "
+                             f"{list(PLANTS)}")  # fmt: skip
+        if self.plant == "winged-cone" and self.scenario.preset != WINGED_CONE_PRESET:
+            raise ValueError(
+                f"scenario {self.key!r}: the winged cone flies its Mach 15 trim, whose "
+                f"linearization is preset {WINGED_CONE_PRESET!r}; got preset "
+                f"{self.scenario.preset!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -155,18 +195,49 @@ def sweep_scenario(sweep: str, value: float, seeds: tuple[int, ...]) -> SuiteSce
     return SuiteScenario(key, scenario, seeds, sweep, float(value), same_as=same_as)
 
 
+def winged_cone_group(seeds: tuple[int, ...], steps_deg: tuple[float, ...]) -> list[SuiteScenario]:
+    """The winged-cone group on ``seeds``: :data:`WINGED_CONE_SCENARIOS` (traced) and the
+    ``theta_step`` sweep of ``steps_deg`` on the nonlinear plant (``wc/...``) and the same
+    records on its linearization (``wc-linear/...``); the records of the two sides differ by
+    their names only."""
+    records = []
+    for plant, prefix in WINGED_CONE_PREFIX.items():
+        where = (
+            "the nonlinear winged cone at its Mach 15 trim"
+            if plant == "winged-cone"
+            else f"its linearization at trim (HFV-v1, preset {WINGED_CONE_PRESET})"
+        )
+        for name in WINGED_CONE_SCENARIOS:
+            key = f"{prefix}/{name}"
+            scenario = dataclasses.replace(SCENARIOS[name], name=key, preset=WINGED_CONE_PRESET,
+                                           description=f"{name} on {where}")  # fmt: skip
+            records.append(SuiteScenario(key, scenario, seeds, trace=True, plant=plant))
+        for value in steps_deg:
+            point = sweep_scenario("theta_step", value, seeds)
+            key = f"{prefix}/{point.key}"
+            description = f"{point.scenario.description} on {where}"
+            scenario = dataclasses.replace(point.scenario, name=key, preset=WINGED_CONE_PRESET,
+                                           description=description)  # fmt: skip
+            same_as = None if point.same_as is None else f"{prefix}/{point.same_as}"
+            records.append(dataclasses.replace(point, key=key, scenario=scenario,
+                                               same_as=same_as, plant=plant))  # fmt: skip
+    return records
+
+
 def make_suite(
     name: str,
     n_seeds: int,
     sweep_values: dict[str, tuple[float, ...]],
     chunk_size: int,
     scenarios_per_unit: int,
+    theta_steps: tuple[float, ...] = (),
 ) -> Suite:
     seeds = tuple(range(n_seeds))
     records = [SuiteScenario(k, SCENARIOS[k], seeds, trace=True)
                for k in BASE_SCENARIOS + ACTUATED_SCENARIOS]  # fmt: skip
     for sweep, values in sweep_values.items():
         records += [sweep_scenario(sweep, v, seeds) for v in values]
+    records += winged_cone_group(seeds, theta_steps)
     heldout = tuple(HELDOUT_SEED_BASE + s for s in seeds)
     records += [SuiteScenario(k, SCENARIOS[k], heldout, trace=True) for k in HELDOUT_SCENARIOS]
     return Suite(name, tuple(records), chunk_size, scenarios_per_unit)
@@ -186,6 +257,7 @@ SUITES: dict[str, Suite] = {
         },
         chunk_size=8,
         scenarios_per_unit=100,  # all in one lockstep batch per policy
+        theta_steps=(1.0, 3.0, 6.0, 10.0),
     ),
     "full": make_suite(
         "full",
@@ -200,6 +272,7 @@ SUITES: dict[str, Suite] = {
         },
         chunk_size=25,
         scenarios_per_unit=8,
+        theta_steps=tuple(float(v) for v in range(1, 11)),
     ),
 }
 

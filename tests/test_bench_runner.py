@@ -60,7 +60,7 @@ def test_the_suites_hold_their_scenarios_and_sweeps():
                 "pitch-actuated", "heldout-actuated"} <= set(keys)  # fmt: skip
         sweeps = {s.sweep for s in suite.scenarios if s.sweep}
         assert sweeps == {"inertia", "disturbance", "noise", "servo_frequency", "servo_rate",
-                          "delay"}  # fmt: skip
+                          "delay", "theta_step"}  # fmt: skip
         for s in suite.scenarios:  # the servo's envelope keeps the nominal servo: one design
             if s.sweep in ("servo_frequency", "servo_rate", "delay"):
                 assert s.key.startswith("pitch-actuated/")
@@ -281,7 +281,7 @@ def test_each_cell_runs_a_policy_built_on_its_own_design_model(monkeypatch):
         return HoldStill(design)
 
     def recording_rollout_batch(policy, jobs, **kwargs):
-        ran.extend((policy.design.params.V, scenario.preset) for scenario, _ in jobs)
+        ran.extend((policy.design.params.V, scenario.preset) for scenario, *_ in jobs)
         return real_rollout_batch(policy, jobs, **kwargs)
 
     real_rollout_batch = runner.rollout_batch
