@@ -127,11 +127,9 @@ def cmd_run(args) -> int:
     # a plain `kill` then stops the workers too, and the next run resumes (benchmarks.runner)
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     suite, scenario_file = chosen_suite(args)
-    # by default, not the controllers that need a winged-cone design model (baselines.
-    # NONLINEAR_ONLY): the suites fly HFV-v1, where they refuse to build
-    skip = getattr(importlib.import_module("baselines"), "NONLINEAR_ONLY", ())
-    policies = (check_names(_list(args.policies)) if args.policies
-                else [p for p in valid_names() if p not in skip])  # fmt: skip
+    # every policy by default; runs_on keeps those of baselines.NONLINEAR_ONLY to the
+    # winged-cone cells
+    policies = check_names(_list(args.policies)) if args.policies else valid_names()
     if not policies:
         raise ValueError(
             "no policies to run: baselines.CONTROLLERS is empty and no agents are shipped"
