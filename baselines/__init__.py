@@ -32,6 +32,7 @@ from baselines.ndi import AdaptiveNDI, HybridNDI, NominalNDI, SlidingModeNDI
 from baselines.pid import CascadedPID
 from baselines.policy import Controller
 from baselines.repaired import RepairedHybridNDI
+from baselines.tuning import TUNED_SUFFIX, tuned_gains, tuned_names
 from hfv_gym import DesignModel
 
 #: Registry: name -> controller class. Each class's ``label`` is its name, with "(repair)" for
@@ -54,16 +55,27 @@ def make_controller(name: str, design_model: DesignModel, **gains) -> Controller
     ``gains`` are passed to the class's constructor (e.g. ``gains=RepairGains(omega=30)``);
     without them each class takes its gains' ``for_design(design_model)``, derived from the
     model's ``dt`` and area (:mod:`baselines.gains`).
+    ``"<name>@tuned"`` builds it with the gains ``hfv-tune`` shipped for the design model's kind
+    (:mod:`baselines.tuning`); its ``label`` is that name.
     Raises ``ValueError`` listing the valid names for an unknown name.
     """
     key = name.removesuffix(" (repair)")
+    tuned = key.endswith(TUNED_SUFFIX)
+    key = key.removesuffix(TUNED_SUFFIX)
     if key not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; valid names: {sorted(CONTROLLERS)}")
-    return CONTROLLERS[key](design_model, **gains)
+        raise ValueError(f"unknown controller {name!r}; valid names: {sorted(CONTROLLERS)} "
+                         f"and {tuned_names()}")  # fmt: skip
+    if not tuned:
+        return CONTROLLERS[key](design_model, **gains)
+    if gains:
+        raise ValueError(f"{name}: the tuned gains come from its file; got gains {sorted(gains)}")
+    controller = CONTROLLERS[key](design_model, gains=tuned_gains(key, design_model))
+    controller.label = key + TUNED_SUFFIX
+    return controller
 
 
 __all__ = [
     "CONTROLLERS", "AdaptiveNDI", "CascadedPID", "Controller", "HybridNDI", "IncrementalNDI",
     "LQRIntegral",
-    "NominalNDI", "RepairedHybridNDI", "SlidingModeNDI", "make_controller",
+    "NominalNDI", "RepairedHybridNDI", "SlidingModeNDI", "make_controller", "tuned_names",
 ]  # fmt: skip

@@ -16,12 +16,13 @@ REFERENCE_POLICY = "repaired-hybrid-ndi"
 
 
 def classical_names() -> list[str]:
-    """Names of the classical controllers (``baselines.CONTROLLERS``), in registry order."""
+    """Names of the classical controllers (``baselines.CONTROLLERS``), in registry order, then
+    those with shipped tuned gains as ``<name>@tuned`` (``baselines.tuned_names()``)."""
     baselines = importlib.import_module("baselines")
     registry = getattr(baselines, "CONTROLLERS", None)
     if registry is None:
         return []
-    return list(registry)
+    return list(registry) + list(getattr(baselines, "tuned_names", list)())
 
 
 def _agents_module():
