@@ -34,6 +34,7 @@ from baselines import CONTROLLERS, make_controller
 from baselines.tuning import (
     as_designed, design_kind, knobs, read_tuned, search_space, tunable, tuned_path, with_knobs,
 )  # fmt: skip
+from benchmarks.metrics import episode_metrics
 from benchmarks.rollout import rollout
 from hfv_gym.scenarios import get_scenario
 from hfv_gym.util.provenance import commit
@@ -44,7 +45,8 @@ from hfv_gym.vector_env import HFVVectorEnv
 #: 20000.., 90000..).
 TUNE_SEED_BASE = 3_000_000
 TUNING_SCENARIOS = ("train", "train-actuated")
-CURVE_FIELDS = ("trial", "env_steps", "cpu_seconds", "objective", "best", "lost")
+CURVE_FIELDS = ("trial", "env_steps", "cpu_seconds", "objective", "best", "lost",
+                "theta_iae_median", "best_theta_iae_median")
 STUDY = "hfv-tune"
 
 
@@ -54,12 +56,21 @@ def tune_seeds(n: int) -> tuple[int, ...]:
     return tuple(range(TUNE_SEED_BASE, TUNE_SEED_BASE + n))
 
 
-def episode_returns(policy, scenario: str, seeds) -> tuple[np.ndarray, int, int]:
-    """The env's return of each episode, the environment steps taken and the episodes lost."""
+def score(policy, scenario: str, seeds) -> dict:
+    """The policy on the episodes of ``seeds``: the mean return (the objective), the median
+    theta IAE, the episodes lost and the environment steps taken, by the benchmark's own
+    definitions (:func:`benchmarks.metrics.episode_metrics`)."""
     traj = rollout(policy, scenario, seeds)
-    alive = traj.alive[1:]
-    returns = np.where(alive, traj.reward, 0.0).sum(axis=0)
-    return returns, int(alive.sum()), int(traj.terminated.sum())
+    values: dict[tuple[str, str], list[float]] = {}
+    for i in range(len(traj.seeds)):
+        for channel, metric, v in episode_metrics(traj, i):
+            values.setdefault((channel, metric), []).append(v)
+    return {
+        "objective": float(np.mean(values[("episode", "return")])),
+        "theta_iae_median": float(np.median(values[("theta", "iae")])),
+        "lost": int(np.sum(values[("episode", "loss_of_control")])),
+        "env_steps": int(traj.alive[1:].sum()),
+    }
 
 
 def objective(controller: str, design, scenario: str, seeds, values: dict) -> dict:
@@ -67,9 +78,8 @@ def objective(controller: str, design, scenario: str, seeds, values: dict) -> di
     gains = with_knobs(controller, design, values)
     policy = CONTROLLERS[controller](design, gains=gains)
     tic = time.process_time()
-    returns, steps, lost = episode_returns(policy, scenario, seeds)
-    return {"objective": float(returns.mean()), "env_steps": steps, "lost": lost,
-            "cpu_seconds": time.process_time() - tic}  # fmt: skip
+    out = score(policy, scenario, seeds)
+    return out | {"cpu_seconds": time.process_time() - tic}
 
 
 def _optuna():
@@ -149,7 +159,7 @@ def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_tria
             values = {name: trial.suggest_float(name, lo, hi, log=log_scale)
                       for name, (lo, hi, log_scale) in space.items()}  # fmt: skip
             out = objective(controller, design, scenario, seeds, values)
-            for key in ("env_steps", "lost", "cpu_seconds"):
+            for key in ("env_steps", "lost", "cpu_seconds", "theta_iae_median"):
                 trial.set_user_attr(key, out[key])
             study.tell(trial, out["objective"])
             n = len(complete_trials(study))
@@ -164,12 +174,14 @@ def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_tria
 def write_outputs(run_dir: Path, study, config: dict, design) -> dict:
     """``curve.csv`` (cumulative budget and best-so-far per trial) and ``result.json``."""
     trials = sorted(complete_trials(study), key=lambda t: t.number)
-    rows, steps, cpu, best = [], 0, 0.0, -np.inf
+    rows, steps, cpu, best, best_iae = [], 0, 0.0, -np.inf, np.nan
     for i, t in enumerate(trials, start=1):
         steps += t.user_attrs["env_steps"]
         cpu += t.user_attrs["cpu_seconds"]
-        best = max(best, t.value)
-        rows.append((i, steps, round(cpu, 3), t.value, best, t.user_attrs["lost"]))
+        iae = t.user_attrs["theta_iae_median"]
+        if t.value > best:  # the best-so-far trial's IAE: what shipping now would give
+            best, best_iae = t.value, iae
+        rows.append((i, steps, round(cpu, 3), t.value, best, t.user_attrs["lost"], iae, best_iae))
     with open(run_dir / "curve.csv", "w") as f:
         f.write(",".join(CURVE_FIELDS) + "\n")
         f.writelines(",".join(str(v) for v in row) + "\n" for row in rows)

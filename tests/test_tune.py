@@ -72,6 +72,7 @@ def test_a_run_starts_from_the_design_spends_its_budget_and_records_it(tmp_path)
     result = _run(tmp_path)
     rows = (tmp_path / "run" / "curve.csv").read_text().splitlines()
     assert rows[0] == ",".join(tune.CURVE_FIELDS) and len(rows) == 1 + 4
+    assert all(float(r.split(",")[-1]) > 0 for r in rows[1:])  # the best trial's theta IAE
     first = rows[1].split(",")
     assert float(first[3]) == pytest.approx(result["as_designed_return"])
     steps = [int(r.split(",")[1]) for r in rows[1:]]
