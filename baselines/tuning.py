@@ -63,25 +63,24 @@ def _ratio(name: str, field: str, low: float, high: float) -> Knob:
 
 
 _SETPOINT = _ratio("setpoint_weight", "setpoint_weight", 0.0, 1.0)
-_INDI_PID = (Knob("kp_theta", "kp_theta"), Knob("ki_theta", "ki_theta"), _SETPOINT,
-             Knob("kp_q", "kp_q"))  # fmt: skip
+_CASCADE = (Knob("kp_theta", "kp_theta"), Knob("ki_theta", "ki_theta"), _SETPOINT,
+            Knob("kp_q", "kp_q"))  # fmt: skip
+_LQR = (Knob("R", "R", spread=100.0), Knob("integral_weight", "Q", index=3, spread=30.0),
+        _SETPOINT)  # fmt: skip
+_PID = (*_CASCADE, Knob("ki_q", "ki_q"))
+_INDI = (*_CASCADE, Knob("filter_frequency", "filter_frequency", spread=3.0),
+         _ratio("d3_feedforward", "d3_feedforward", 0.0, 1.5))  # fmt: skip
+_REPAIR = (Knob("omega", "omega", spread=3.0), _ratio("zeta", "zeta", 0.5, 1.5))
+# The repair's reference model exists on the actuated design only (baselines.repaired).
+_REPAIR_ACTUATED = (*_REPAIR, Knob("reference_omega", "reference_omega", spread=3.0),
+                    _ratio("reference_zeta", "reference_zeta", 0.5, 1.5))  # fmt: skip
 
 #: controller -> (its gains class, knobs on the instant elevator, knobs with a servo or a delay).
-#: The repair's reference model exists on the actuated design only (:mod:`baselines.repaired`).
 SPACES: dict[str, tuple[type, tuple[Knob, ...], tuple[Knob, ...]]] = {
-    "lqr-integral": (LQRGains,) + ((Knob("R", "R", spread=100.0),
-                                    Knob("integral_weight", "Q", index=3, spread=30.0),
-                                    _SETPOINT),) * 2,  # fmt: skip
-    "pid-cascade": (PIDGains,) + ((*_INDI_PID, Knob("ki_q", "ki_q")),) * 2,
-    "indi": (INDIGains,) + ((*_INDI_PID, Knob("filter_frequency", "filter_frequency", spread=3.0),
-                             _ratio("d3_feedforward", "d3_feedforward", 0.0, 1.5)),) * 2,  # fmt: skip
-    "repaired-hybrid-ndi": (
-        RepairGains,
-        (Knob("omega", "omega", spread=3.0), _ratio("zeta", "zeta", 0.5, 1.5)),
-        (Knob("omega", "omega", spread=3.0), _ratio("zeta", "zeta", 0.5, 1.5),
-         Knob("reference_omega", "reference_omega", spread=3.0),
-         _ratio("reference_zeta", "reference_zeta", 0.5, 1.5)),
-    ),
+    "lqr-integral": (LQRGains, _LQR, _LQR),
+    "pid-cascade": (PIDGains, _PID, _PID),
+    "indi": (INDIGains, _INDI, _INDI),
+    "repaired-hybrid-ndi": (RepairGains, _REPAIR, _REPAIR_ACTUATED),
 }
 
 
@@ -91,7 +90,8 @@ def tunable() -> list[str]:
 
 
 def design_kind(design: DesignModel) -> str:
-    """``"actuated"`` where the design model has a servo or a measurement delay, else ``"ideal"``."""
+    """``"actuated"`` where the design model has a servo or a measurement delay, else
+    ``"ideal"``."""
     return "actuated" if _actuated(design) else "ideal"
 
 

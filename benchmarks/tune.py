@@ -32,7 +32,15 @@ from filelock import FileLock, Timeout
 
 from baselines import CONTROLLERS, make_controller
 from baselines.tuning import (
-    as_designed, design_kind, knobs, read_tuned, search_space, tunable, tuned_path, with_knobs,
+    KINDS,
+    as_designed,
+    design_kind,
+    knobs,
+    read_tuned,
+    search_space,
+    tunable,
+    tuned_path,
+    with_knobs,
 )  # fmt: skip
 from benchmarks.metrics import episode_metrics
 from benchmarks.rollout import rollout
@@ -45,9 +53,18 @@ from hfv_gym.vector_env import HFVVectorEnv
 #: 20000.., 90000..).
 TUNE_SEED_BASE = 3_000_000
 TUNING_SCENARIOS = ("train", "train-actuated")
-CURVE_FIELDS = ("trial", "env_steps", "cpu_seconds", "objective", "best", "lost",
-                "theta_iae_median", "best_theta_iae_median")
+CURVE_FIELDS = (
+    "trial",
+    "env_steps",
+    "cpu_seconds",
+    "objective",
+    "best",
+    "lost",
+    "theta_iae_median",
+    "best_theta_iae_median",
+)
 STUDY = "hfv-tune"
+OBJECTIVE = "mean episode return of the env's reward (hfv_gym.reward), the agents' objective"
 
 
 def tune_seeds(n: int) -> tuple[int, ...]:
@@ -148,7 +165,9 @@ def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_tria
     try:
         lock.acquire(timeout=0)
     except Timeout:
-        raise RuntimeError(f"{run_dir} is being tuned by another process ({lock.lock_file})")
+        raise RuntimeError(
+            f"{run_dir} is being tuned by another process ({lock.lock_file})"
+        ) from None
     try:
         study = open_study(run_dir, seed, controller, design)
         done = len(complete_trials(study))
@@ -192,7 +211,7 @@ def write_outputs(run_dir: Path, study, config: dict, design) -> dict:
         "kind": design_kind(design),
         "knobs": dict(best_trial.params),
         "as_designed": dict(designed.params),
-        "objective": "mean episode return of the env's reward (hfv_gym.reward), the agents' objective",
+        "objective": OBJECTIVE,
         "tuned_return": best_trial.value,
         "as_designed_return": designed.value,
         "provenance": {
@@ -226,6 +245,28 @@ def ship(run_dir: Path) -> Path:
     return target
 
 
+def shipped_table() -> str:
+    """The shipped tuned gains as a markdown table: budget, the objective as designed and tuned,
+    the knobs (``hfv-tune table``)."""
+    lines = ["| controller | kind | trials x episodes | env steps | CPU s | return as designed "
+             "| tuned | knobs as designed -> tuned | commit |", "|---" * 9 + "|"]  # fmt: skip
+    for controller in tunable():
+        for kind in KINDS:
+            path = tuned_path(controller, kind)
+            if not path.exists():
+                continue
+            r = read_tuned(path)
+            p = r["provenance"]
+            knobs_text = ", ".join(f"{k} {r['as_designed'][k]:.3g} -> {v:.3g}"
+                                   for k, v in r["knobs"].items())  # fmt: skip
+            lines.append(
+                f"| {controller} | {kind} | {p['trials']} x {p['config']['episodes_per_trial']} "
+                f"| {p['env_steps']:,} | {p['cpu_seconds']:.0f} | {r['as_designed_return']:.1f} "
+                f"| {r['tuned_return']:.1f} | {knobs_text} | {p['commit'][:12]} |"
+            )
+    return "\n".join(lines)
+
+
 def _design_of(record: dict):
     scenario = record["provenance"]["config"]["scenario"]
     return HFVVectorEnv(num_envs=1, scenario=scenario).design_model()
@@ -233,6 +274,9 @@ def _design_of(record: dict):
 
 def main(argv=None) -> None:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["table"]:
+        print(shipped_table())
+        return
     if argv[:1] == ["ship"]:
         p = argparse.ArgumentParser(prog="hfv-tune ship", description=ship.__doc__)
         p.add_argument("run_dir", type=Path)
@@ -242,7 +286,8 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(
         prog="hfv-tune", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description="Tune a classical controller's gains on a training scenario by CMA-ES "
-                    "(resumes its run directory). Subcommand: ship RUN_DIR.",
+                    "(resumes its run directory). Subcommands: ship RUN_DIR; table (the "
+                    "shipped gains).",
     )  # fmt: skip
     p.add_argument("--controller", required=True, choices=tunable())
     p.add_argument("--scenario", default="train", choices=TUNING_SCENARIOS)

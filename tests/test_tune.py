@@ -62,8 +62,15 @@ def test_the_tuning_seeds_meet_no_suite_validation_or_training_seed():
 
 
 def _run(tmp_path, name="run", **kw):
-    args = dict(controller="pid-cascade", scenario="train", budget_episodes=8,
-                episodes_per_trial=2, seed=3, run_dir=tmp_path / name, log=lambda *_: None)
+    args = dict(
+        controller="pid-cascade",
+        scenario="train",
+        budget_episodes=8,
+        episodes_per_trial=2,
+        seed=3,
+        run_dir=tmp_path / name,
+        log=lambda *_: None,
+    )
     args.update(kw)
     return tune.tune(**args)
 
@@ -80,8 +87,10 @@ def test_a_run_starts_from_the_design_spends_its_budget_and_records_it(tmp_path)
     assert result["tuned_return"] >= result["as_designed_return"]
     prov = result["provenance"]
     assert prov["trials"] == 4 and prov["commit"] and prov["env_steps"] == steps[-1]
-    assert prov["cpu_seconds"] > 0 and prov["tuning_seeds"] == [tune.TUNE_SEED_BASE,
-                                                                 tune.TUNE_SEED_BASE + 1]
+    assert prov["cpu_seconds"] > 0 and prov["tuning_seeds"] == [
+        tune.TUNE_SEED_BASE,
+        tune.TUNE_SEED_BASE + 1,
+    ]
 
 
 def test_a_killed_run_resumes_where_it_stopped(tmp_path, monkeypatch):
@@ -130,6 +139,8 @@ def test_shipped_gains_build_the_tuned_controller_and_damage_is_refused(tmp_path
     _run(tmp_path)
     target = tune.ship(tmp_path / "run")
     assert "pid-cascade@tuned" in tuning.tuned_names()
+    table = tune.shipped_table().splitlines()
+    assert len(table) == 3 and table[2].startswith("| pid-cascade | ideal | 4 x 2 |")
     record = json.loads(target.read_text())
     controller = baselines.make_controller("pid-cascade@tuned", dm)
     assert controller.label == "pid-cascade@tuned"
