@@ -159,6 +159,7 @@ def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_tria
                              f"use another --run-dir")  # fmt: skip
     else:
         config_file.write_text(json.dumps(config, indent=2) + "\n")
+    code = commit()  # the code that runs, read before it runs
     design = HFVVectorEnv(num_envs=1, scenario=scenario).design_model()
     space = search_space(controller, design)
     lock = FileLock(str(run_dir / "tune.lock"))
@@ -184,13 +185,13 @@ def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_tria
             n = len(complete_trials(study))
             if n % 10 == 0 or n == n_trials:
                 log(f"trial {n}/{n_trials}: best return {study.best_value:.2f}")
-        result = write_outputs(run_dir, study, config, design)
+        result = write_outputs(run_dir, study, config, design, code)
     finally:
         lock.release()
     return result
 
 
-def write_outputs(run_dir: Path, study, config: dict, design) -> dict:
+def write_outputs(run_dir: Path, study, config: dict, design, code: str) -> dict:
     """``curve.csv`` (cumulative budget and best-so-far per trial) and ``result.json``."""
     trials = sorted(complete_trials(study), key=lambda t: t.number)
     rows, steps, cpu, best, best_iae = [], 0, 0.0, -np.inf, np.nan
@@ -223,7 +224,7 @@ def write_outputs(run_dir: Path, study, config: dict, design) -> dict:
             "env_steps": steps,
             "cpu_seconds": round(cpu, 1),
             "optimizer": "optuna CmaEsSampler",
-            "commit": commit(),
+            "commit": code,
         },
     }
     (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
