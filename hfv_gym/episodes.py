@@ -7,12 +7,11 @@ column, whatever the number of fields; the compiled step (:mod:`hfv_gym.step`) r
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from hfv_gym.core import EnvConfig, episode_map, initial_plant_states
-from hfv_gym.integration import MORPH_SETTLED, servo_maps
+from hfv_gym.expm import power6_stack
+from hfv_gym.integration import MORPH_SETTLED, servo_maps, zoh_transition
 from hfv_gym.layouts import EPISODE, EPISODE_HOT, EPISODE_HOT_SERVO
 from hfv_gym.plant import linear_model
 from hfv_gym.scenarios import DrawBatch
@@ -82,22 +81,32 @@ class EpisodeTable:
             return E[EPISODE.slice(field)].T
 
         phi = E[EPISODE.slice("phi")].reshape(5, 6, n).transpose(2, 0, 1)  # a view: (n, 5, 6)
-        episode_map(config, draws, dS, out=phi, threads=threads)
         servo = config.actuator
         if servo.ideal:
+            episode_map(config, draws, dS, out=phi, threads=threads)
             for field in MAP_FIELDS[1:]:
                 rows(field)[:] = 0.0
             return
+        # One linear model for every map (episode_map's own, so phi is its map bit for bit); the
+        # plant's map over a piece is the tenth power of that over a finer piece, the servo's
+        # maps likewise (servo_maps): a new episode's maps are most of its cost.
         A, B = linear_model(config.params, dS, draws.inertia, draws.d_mu)
-        for suffix, step in (("", config.dt), ("_sub", config.dt / SERVO_SUBSTEPS),
-                             ("_fine", config.dt / SERVO_SUBSTEPS**2)):  # fmt: skip
-            if suffix:
-                plant = E[EPISODE.slice("phi" + suffix)].reshape(5, 6, n).transpose(2, 0, 1)
-                plant[:] = episode_map(dataclasses.replace(config, dt=step), draws, dS,
-                                       threads=threads)  # fmt: skip
-            maps = servo_maps(A, B, draws.actuator_frequency, servo.damping, step)
-            rows("servo_free" + suffix)[:] = maps[:, 0]
-            rows("servo_saturated" + suffix)[:] = maps[:, 1]
+        amplitude, omega = draws.disturbance_amplitude, draws.disturbance_frequency
+        zoh_transition(A, B, amplitude, omega, config.dt, phi, threads)
+        fine = zoh_transition(A, B, amplitude, omega, config.dt / SERVO_SUBSTEPS**2,
+                              threads=threads)  # fmt: skip
+        augmented = np.zeros((n, 6, 6))
+        augmented[:, :5] = fine
+        augmented[:, 5, 5] = 1.0
+        sub = np.empty_like(augmented)
+        power6_stack(augmented, SERVO_SUBSTEPS, sub)
+        for suffix, plant in (("_sub", sub), ("_fine", augmented)):
+            E[EPISODE.slice("phi" + suffix)].reshape(5, 6, n).transpose(2, 0, 1)[:] = plant[:, :5]
+        maps = servo_maps(A, B, draws.actuator_frequency, servo.damping, config.dt,
+                          SERVO_SUBSTEPS, 3)  # fmt: skip
+        for level, suffix in enumerate(("", "_sub", "_fine")):
+            rows("servo_free" + suffix)[:] = maps[level, :, 0]
+            rows("servo_saturated" + suffix)[:] = maps[level, :, 1]
 
     def draws(self, E: np.ndarray) -> DrawBatch:
         """The draws behind columns ``E``."""

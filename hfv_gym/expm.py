@@ -194,6 +194,58 @@ def expm6_stack(Ms, out):
         _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d, inv_d)
 
 
+@nb.njit(cache=True, inline="always")
+def _power6(Y, p, out, base, tmp):
+    """``out = Y**p`` (``p >= 1``) for one 6x6 ``Y`` by binary powering (four products for
+    ``p = 10``); ``base`` and ``tmp`` are work arrays, ``out`` must not be ``Y``."""
+    for i in range(6):
+        for j in range(6):
+            base[i, j] = Y[i, j]
+    first = True
+    while True:
+        if p & 1:
+            if first:
+                for i in range(6):
+                    for j in range(6):
+                        out[i, j] = base[i, j]
+                first = False
+            else:
+                _matmul6(out, base, tmp, False)
+                for i in range(6):
+                    for j in range(6):
+                        out[i, j] = tmp[i, j]
+        p >>= 1
+        if p == 0:
+            return
+        _matmul6(base, base, tmp, False)
+        for i in range(6):
+            for j in range(6):
+                base[i, j] = tmp[i, j]
+
+
+@nb.njit(cache=True)
+def expm6_powers(Ms, p, out):
+    """``out[0, b] = expm(Ms[b])`` and ``out[k, b] = out[k - 1, b]**p`` for a stack of 6x6
+    matrices ``(n_b, 6, 6)``, ``out`` ``(levels, n_b, 6, 6)``: the exponential over a short time
+    and over ``p``, ``p^2``, ... times it. Raising to the power ``p`` takes fewer products than
+    the exponential of the longer time (four for ``p = 10`` against five plus the squarings),
+    and agrees with it to round-off."""
+    X, X2, X3, X4, P, T, d, inv_d = _expm_scratch()
+    for b in range(Ms.shape[0]):
+        _expm6(Ms[b], out[0, b], 6, X, X2, X3, X4, P, T, d, inv_d)
+        for k in range(1, out.shape[0]):
+            _power6(out[k - 1, b], p, out[k, b], X, P)
+
+
+@nb.njit(cache=True)
+def power6_stack(Xs, p, out):
+    """``out[b] = Xs[b]**p`` for a stack of 6x6 matrices (:func:`_power6`)."""
+    base = np.empty((6, 6))
+    tmp = np.empty((6, 6))
+    for b in range(Xs.shape[0]):
+        _power6(Xs[b], p, out[b], base, tmp)
+
+
 #: Maps per iteration of the parallel loop (numba hoists the work arrays: one set per thread).
 ZOH_CHUNK = 64
 #: Maps computed side by side: the work arrays are ``(6, 6, ZOH_LANES)``, so every entry of a

@@ -95,20 +95,25 @@ def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1
     return out
 
 
-def servo_maps(A, B, omega_n, zeta: float, h: float) -> np.ndarray:
-    """The exact maps of the servo's two modes over ``h`` s (:mod:`hfv_gym.actuator`), for the
-    plant ``A`` ``(n, 3, 3)``, ``B`` ``(n, 3, 1)`` driven by the deflection; ``omega_n`` ``(n,)``.
+def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: int = 1
+               ) -> np.ndarray:  # fmt: skip
+    """The exact maps of the servo's two modes over ``h``, ``h / substeps``, ...,
+    ``h / substeps**(levels - 1)`` s (:mod:`hfv_gym.actuator`), for the plant ``A``
+    ``(n, 3, 3)``, ``B`` ``(n, 3, 1)`` driven by the deflection; ``omega_n`` ``(n,)``.
 
     In each mode the plant and the servo form the linear system ``d/dt [x, delta, delta_dot,
     v] = M [x, delta, delta_dot, v]`` with ``v`` held (``delta_c`` unsaturated, ``+-R``
     saturated): ``delta_ddot = omega_n^2 (v - delta) - 2 zeta omega_n delta_dot`` or
-    ``2 zeta omega_n (v - delta_dot)``. Returns ``(n, 2, 15)``: per mode (free, saturated) the
-    rows of ``expm(M h)`` the step reads, in the order of ``layouts.EPISODE``'s servo fields:
-    the servo's ``F`` (row-major 2 x 2) and ``f``, then the plant's ``P`` (row-major 3 x 2) and
-    ``p``. The plant's own and the disturbance's part of the step is ``Phi``'s
-    (:func:`zoh_transition`); the exosystem does not touch the servo, so the parts add.
+    ``2 zeta omega_n (v - delta_dot)``. Returns ``(levels, n, 2, 15)``: per level (``h`` first)
+    and mode (free, saturated) the rows of ``expm(M h / substeps**k)`` the step reads, in the
+    order of ``layouts.EPISODE``'s servo fields: the servo's ``F`` (row-major 2 x 2) and ``f``,
+    then the plant's ``P`` (row-major 3 x 2) and ``p``. The plant's own and the disturbance's
+    part of the step is ``Phi``'s (:func:`zoh_transition`); the exosystem does not touch the
+    servo, so the parts add. Only the shortest level is an exponential; each longer one is the
+    ``substeps``-th power of the next shorter (:func:`hfv_gym.expm.expm6_powers`), the same map
+    to round-off for fewer products: a new episode's maps are most of its cost.
     """
-    from hfv_gym.expm import expm6_stack
+    from hfv_gym.expm import expm6_powers
 
     A = np.asarray(A, dtype=float)
     n = len(A)
@@ -123,15 +128,15 @@ def servo_maps(A, B, omega_n, zeta: float, h: float) -> np.ndarray:
     M[0, :, 4, 5] = w * w
     M[1, :, 4, 4] = -c
     M[1, :, 4, 5] = c
-    flat = np.ascontiguousarray((M * h).reshape(-1, 6, 6))
-    X = np.empty_like(flat)
-    expm6_stack(flat, X)
-    X = X.reshape(2, n, 6, 6)
-    out = np.empty((n, 2, 15))
-    out[:, :, 0:4] = X[:, :, 3:5, 3:5].reshape(2, n, 4).transpose(1, 0, 2)
-    out[:, :, 4:6] = X[:, :, 3:5, 5].transpose(1, 0, 2)
-    out[:, :, 6:12] = X[:, :, 0:3, 3:5].reshape(2, n, 6).transpose(1, 0, 2)
-    out[:, :, 12:15] = X[:, :, 0:3, 5].transpose(1, 0, 2)
+    flat = (M * (h / substeps ** (levels - 1))).reshape(-1, 6, 6)
+    X = np.empty((levels, 2 * n, 6, 6))
+    expm6_powers(flat, int(substeps), X)
+    X = X[::-1].reshape(levels, 2, n, 6, 6).transpose(0, 2, 1, 3, 4)  # (level, n, mode, 6, 6)
+    out = np.empty((levels, n, 2, 15))
+    out[..., 0:4] = X[..., 3:5, 3:5].reshape(levels, n, 2, 4)
+    out[..., 4:6] = X[..., 3:5, 5]
+    out[..., 6:12] = X[..., 0:3, 3:5].reshape(levels, n, 2, 6)
+    out[..., 12:15] = X[..., 0:3, 5]
     return out
 
 
