@@ -138,21 +138,24 @@ def test_agent_for_another_observation_space_is_refused(shipped, tmp_path):
         load_agent(other)
 
 
-def test_shipped_agents_load_and_fly():
-    """Every agent shipped in the repo loads by name and keeps episodes of the task it was made
-    for alive (pitch-hybrid, or pitch-actuated for the agents trained behind the servo)."""
+def test_shipped_agents_load_and_reproduce_their_recorded_evaluation():
+    """Every agent shipped in the repo loads by name and, on the first episodes of the held-out
+    evaluation its metadata records (its own scenario and plant), loses none and scores the
+    theta IAE recorded there: what the README and the report quote is what the files do. Not a
+    quality bar: a weak agent is shipped as it trained, and the benchmark says how weak."""
     import json
 
     from agents.evaluate import evaluate
 
-    names = agents.list_agents()
-    for name in names:
+    for name in agents.list_agents():
         meta = json.loads((agents.registry.TRAINED_DIR / name / "metadata.json").read_text())
-        scenario = meta["config"]["eval_scenario"]
-        assert scenario in ("pitch-hybrid", "pitch-actuated"), name
-        result = evaluate(agents.load_agent(name), scenario, seeds=[30_000, 30_001])
+        recorded = meta["final_evaluation"].get("best", meta["final_evaluation"])
+        first = recorded["seeds"][0]
+        plant = agents.registry.agent_plant(name)
+        result = evaluate(agents.load_agent(name), recorded["scenario"],
+                          seeds=[first, first + 1], plant=plant)  # fmt: skip
         assert result["n_terminated"] == 0, name
-        # Behind the servo every controller's error is larger (the repair's 0.0155 against
-        # 0.0032 on pitch-hybrid); the bound is the "flies" one, not a quality bar.
-        bound = {"pitch-hybrid": 0.05, "pitch-actuated": 0.1}[scenario]
-        assert result["theta_iae_median"] < bound, name
+        # 1 %: a batch of 2 sums its matrix products in another order than the recorded batch of
+        # 16, and a recurrent policy compounds that over 2000 steps (0.2 % for ppo-lstm)
+        np.testing.assert_allclose(result["theta_iae"], recorded["theta_iae"][:2], rtol=1e-2,
+                                   err_msg=name)  # fmt: skip
