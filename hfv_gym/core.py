@@ -13,7 +13,7 @@ from hfv_gym.actuator import MAX_SENSOR_DELAY, Actuator, get_actuator, validate_
 from hfv_gym.checks import positive_number, real_number
 from hfv_gym.integration import exosystem_state, zoh_transition
 from hfv_gym.observation import Measurement, decode
-from hfv_gym.params import PRESETS, VehicleParams
+from hfv_gym.params import PRESET_CONDITIONS, PRESETS, VehicleParams
 from hfv_gym.plant import linear_model
 from hfv_gym.scenarios import DrawBatch, Range, Scenario, get_scenario
 
@@ -226,12 +226,16 @@ class DesignModel:
 
 
 def design_model(config: EnvConfig) -> DesignModel:
+    """The nominal design model of ``config``; where its vehicle is a preset of
+    ``PRESET_CONDITIONS`` (unchanged) it names the winged-cone trim the preset linearizes."""
+    conditions = [c for p, c in PRESET_CONDITIONS.items() if config.params == PRESETS[p]]
     return DesignModel(
         params=config.params,
         dt=config.dt,
         actuator=config.actuator,
         sensor_delay_steps=config.scenario.sensor_delay_steps,
         tracked=config.scenario.tracked,
+        flight_condition=conditions[0] if conditions else None,
     )
 
 

@@ -88,6 +88,11 @@ PRESETS: dict[str, VehicleParams] = {
     ),  # fmt: skip
 }
 
+#: Presets that are the linearization of a winged-cone flight condition (a name of
+#: ``hfv_gym.winged_cone.CONDITIONS``): a design model on one of them names its trim, on HFV-v1
+#: as on ``hfv_gym/HFVWingedCone-v0``, so both plants' designs are one design.
+PRESET_CONDITIONS = {"wc-m15": "wc-m15"}
+
 
 def make_params(preset: str = "table2", **overrides: float) -> VehicleParams:
     """Return the named preset with any field overridden.

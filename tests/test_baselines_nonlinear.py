@@ -53,9 +53,11 @@ def test_the_winged_cone_design_model_names_its_flight_condition(design):
     lifted = WingedConeEnv(scenario="pitch-hybrid", elevator_lift=True).design_model()
     assert lifted.elevator_lift is True
     assert NominalPitchModel(lifted).trim.elevator_lift is True
-    # HFV-v1's design model names none
+    # HFV-v1 flying the same trim's linearization names the same condition (one design for
+    # both plants); on the paper's vehicle none
     hfv_v1 = make_env("pitch-hybrid", preset="wc-m15").unwrapped.design_model()
-    assert hfv_v1.flight_condition is None
+    assert hfv_v1.flight_condition == "wc-m15"
+    assert make_env("pitch-hybrid").unwrapped.design_model().flight_condition is None
 
 
 def test_hand_case_at_trim(pitch):
