@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.policies import REFERENCE_POLICY
+from benchmarks.sign_asymmetry import sign_asymmetry_section
 from benchmarks.suite import THETA_STEP_BASE, WINGED_CONE_PREFIX
 from hfv_gym.metrics import DEG, HIGHER_IS_BETTER
 from hfv_gym.stats import paired_difference, summarize
@@ -812,6 +813,7 @@ def report_markdown(df, summary, paired, meta, figures_made: dict[str, str], mar
         alias_note(meta),
         "",
         *winged_cone_section(summary, meta),
+        *sign_asymmetry_section(summary, fmt),
         f"## Constraints ({head})",
         "",
         "Median [95 % CI] over seeds. " + constraint_note(meta, head),

@@ -25,6 +25,11 @@ and of ``pitch-actuated`` (the actuator envelope; the design model keeps the nom
 - ``servo_rate``: its rate limit, 20-120 deg/s;
 - ``delay``: the measurement delay, 0-3 steps.
 
+The mirrored tests (``SIGN_SWEEPS``) flip one sign of each of the two: the morph (the area
+shrinks by dS_max instead of growing) and the commanded theta step (down instead of up). The
+task is symmetric in both, so a result that moves with a sign alone is an asymmetry of the
+policy; the report lists each one (:mod:`benchmarks.sign_asymmetry`).
+
 The winged-cone group (:func:`winged_cone_group`) flies ``pitch-nominal`` and ``pitch-hybrid``
 and a sweep of ``pitch-nominal``'s theta step (``theta_step``, 1-10 deg) twice, on the same
 records with the ``wc-m15`` preset: on the nonlinear winged cone (``plant="winged-cone"``,
@@ -69,6 +74,37 @@ def theta_step(s: Scenario, value_deg: float) -> Scenario:
     return dataclasses.replace(s, commands=((s.commands[0][0], (0.0, 0.0, value_deg * DEG)),))
 
 
+def morph_sign(s: Scenario, sign: float) -> Scenario:
+    """``s`` with its morph's fraction of dS_max multiplied by ``sign`` (-1: the area shrinks
+    where it grew; 1: unchanged)."""
+    _check_sign(sign)
+    low, high = sorted((sign * s.morph_fraction.low, sign * s.morph_fraction.high))
+    return dataclasses.replace(s, morph_fraction=Range(low, high))
+
+
+def command_sign(s: Scenario, sign: float) -> Scenario:
+    """``s`` with every fixed command multiplied by ``sign`` (-1: the step goes down)."""
+    _check_sign(sign)
+    if s.random_commands is not None or not s.commands:
+        raise ValueError(f"command_sign needs fixed commands, got scenario {s.name!r}")
+    flipped = tuple((t, tuple(sign * c for c in x)) for t, x in s.commands)
+    return dataclasses.replace(s, commands=flipped)
+
+
+def _check_sign(sign: float) -> None:
+    if sign not in (-1.0, 1.0):
+        raise ValueError(f"a sign must be -1 or 1, got {sign!r}")
+
+
+#: The mirrored tests: sweep name -> base. A policy whose result changes when only a sign does
+#: has learned (or been designed for) one side of a symmetric task; the report names it.
+SIGN_SWEEPS = {
+    "morph_sign": SWEEP_BASE,
+    "command_sign": SWEEP_BASE,
+    "servo_morph_sign": ACTUATED_SWEEP_BASE,
+    "servo_command_sign": ACTUATED_SWEEP_BASE,
+}
+
 #: sweep name -> (label of the swept value, unit, function (Scenario, value) -> Scenario, base).
 #: The servo's sweeps draw the plant's servo while the scenario's nominal one (the design
 #: model's) stays: an envelope of one design.
@@ -110,7 +146,10 @@ SWEEPS = {
         ACTUATED_SWEEP_BASE,
     ),
     "theta_step": ("theta step", "deg", theta_step, THETA_STEP_BASE),
-}
+    **{name: (f"sign of the {'morph' if 'morph' in name else 'commands'}", "1",
+              morph_sign if "morph" in name else command_sign, base)
+       for name, base in SIGN_SWEEPS.items()},
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -254,6 +293,7 @@ SUITES: dict[str, Suite] = {
             "servo_frequency": (15.0, 30.0, 60.0),
             "servo_rate": (20.0, 60.0, 120.0),
             "delay": (0, 1, 3),
+            **dict.fromkeys(SIGN_SWEEPS, (-1.0, 1.0)),
         },
         chunk_size=8,
         scenarios_per_unit=100,  # all in one lockstep batch per policy
@@ -269,6 +309,7 @@ SUITES: dict[str, Suite] = {
             "servo_frequency": (15.0, 20.0, 30.0, 45.0, 60.0),
             "servo_rate": (20.0, 30.0, 45.0, 60.0, 90.0, 120.0),
             "delay": (0, 1, 2, 3),
+            **dict.fromkeys(SIGN_SWEEPS, (-1.0, 1.0)),
         },
         chunk_size=25,
         scenarios_per_unit=8,

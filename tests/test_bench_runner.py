@@ -60,7 +60,8 @@ def test_the_suites_hold_their_scenarios_and_sweeps():
                 "pitch-actuated", "heldout-actuated"} <= set(keys)  # fmt: skip
         sweeps = {s.sweep for s in suite.scenarios if s.sweep}
         assert sweeps == {"inertia", "disturbance", "noise", "servo_frequency", "servo_rate",
-                          "delay", "theta_step"}  # fmt: skip
+                          "delay", "theta_step", "morph_sign", "command_sign",
+                          "servo_morph_sign", "servo_command_sign"}  # fmt: skip
         for s in suite.scenarios:  # the servo's envelope keeps the nominal servo: one design
             if s.sweep in ("servo_frequency", "servo_rate", "delay"):
                 assert s.key.startswith("pitch-actuated/")
