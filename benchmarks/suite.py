@@ -4,7 +4,7 @@ A :class:`Suite` is a list of :class:`SuiteScenario` records (a scenario, possib
 variant of one) and the seeds every policy meets on it. Two suites:
 
 - ``full``: 50 seeds per scenario, fine sweeps.
-- ``quick``: 8 seeds, coarse sweeps; under two minutes on two cores with every classical
+- ``quick``: 8 seeds, coarse sweeps; about five minutes on two cores with every classical
   controller and every shipped agent (``hfv-bench run --quick``).
 
 Both hold the paper's scenarios (``paper-nominal``, ``paper-hybrid``), the feasible pitch tasks
