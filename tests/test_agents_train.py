@@ -107,9 +107,9 @@ def test_selection_sees_only_the_validation_set(tmp_path, monkeypatch):
     evaluated, eval_envs = [], []
     evaluate, make_env = agents.evaluate.evaluate, agents.train.make_env
 
-    def recording_evaluate(policy, scenario, seeds, env_kwargs=None):
+    def recording_evaluate(policy, scenario, seeds, env_kwargs=None, **kwargs):
         evaluated.append((scenario, list(seeds)))
-        return evaluate(policy, scenario, seeds, env_kwargs)
+        return evaluate(policy, scenario, seeds, env_kwargs, **kwargs)
 
     def recording_make_env(n_envs, scenario, **kwargs):
         if kwargs.get("eval_seeds") is not None:
