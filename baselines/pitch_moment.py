@@ -26,10 +26,10 @@ construction (a fit that is not affine in the deflection is refused rather than 
 wrongly). The fits are the plant's own functions (:mod:`hfv_gym.winged_cone.aero`), called
 through their pure-Python form so that they run on floats and on ``(n,)`` columns alike.
 
-Which trim: the design model's ``flight_condition`` (set by ``hfv_gym/HFVWingedCone-v0``), or,
-on a design model without one whose vehicle is the ``wc-m15`` preset (HFV-v1 flying the
-linearization of the same trim), the ``wc-m15`` condition. Any other design model has no
-nonlinear model to invert: :func:`winged_cone_trim` refuses it, naming its preset.
+Which trim: the design model's ``flight_condition``, set by ``hfv_gym/HFVWingedCone-v0`` and, on
+HFV-v1, wherever the vehicle is a preset of ``hfv_gym.params.PRESET_CONDITIONS`` (the
+linearization of that trim). Any other design model has no nonlinear model to invert:
+:func:`winged_cone_trim` refuses it, naming its preset.
 """
 
 from __future__ import annotations
@@ -75,13 +75,11 @@ def winged_cone_trim(design: DesignModel, who: str = "ndi-nonlinear") -> Trim:
     naming the preset where the design model has none."""
     condition = design.flight_condition
     if condition is None:
-        if design.params != PRESETS["wc-m15"]:
-            raise ValueError(
-                f"{who} inverts the nonlinear winged-cone model, and this design model has no "
-                f"winged-cone flight condition: its preset is {preset_name(design)}, not 'wc-m15' "
-                f"(use hfv_gym/HFVWingedCone-v0, or HFV-v1 with preset='wc-m15')"
-            )
-        condition = "wc-m15"
+        raise ValueError(
+            f"{who} inverts the nonlinear winged-cone model, and this design model has no "
+            f"winged-cone flight condition: its preset is {preset_name(design)}, not 'wc-m15' "
+            f"(use hfv_gym/HFVWingedCone-v0, or HFV-v1 with preset='wc-m15')"
+        )
     if condition not in CONDITIONS:
         raise ValueError(f"{who}: unknown flight condition {condition!r} in the design model; "
                          f"valid: {sorted(CONDITIONS)}")  # fmt: skip
