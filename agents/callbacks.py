@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import shutil
 import time
 from pathlib import Path
 
@@ -15,13 +16,19 @@ from hfv_gym.util.atomic import atomic_write
 # checkpoint_steps is re-exported: agents.sweep reads the run's checkpoints through this module.
 __all__ = [
     "CURVE_FIELDS",
+    "CPUBudget",
     "Checkpoints",
     "RunClock",
     "SaveNormalizer",
     "ValidationEval",
     "checkpoint_steps",
     "trim_curve",
+    "trim_snapshots",
 ]
+
+#: Folder of a run holding the model of each validation, ``steps_<n>/`` (what the budget
+#: curves of :mod:`benchmarks.budget` evaluate: the model selection at every budget).
+SNAPSHOTS = "validations"
 
 CURVE_FIELDS = (
     "timesteps",
@@ -87,6 +94,18 @@ def trim_curve(path: Path, steps: int) -> None:
     atomic_write(path, text.getvalue().encode())
 
 
+def snapshot_folder(run_dir: Path, steps: int) -> Path:
+    return Path(run_dir) / SNAPSHOTS / f"steps_{int(steps)}"
+
+
+def trim_snapshots(run_dir: Path, steps: int) -> None:
+    """Drop the validation snapshots after ``steps`` (as :func:`trim_curve` drops their rows)."""
+    folder = Path(run_dir) / SNAPSHOTS
+    for path in folder.glob("steps_*") if folder.is_dir() else ():
+        if int(path.name.removeprefix("steps_")) > steps:
+            shutil.rmtree(path)
+
+
 def _header(path: Path) -> list[str]:
     with open(path, newline="") as f:
         return next(csv.reader(f), [])
@@ -99,7 +118,9 @@ class ValidationEval(EvalCallback):
     model is run by :func:`agents.evaluate.evaluate` on the same scenario, plant and seeds, through
     ``make_policy(model, vec_normalize)`` (the deployable policy, residual controller included),
     so the curve's theta IAE is the one of ``metadata.json`` and of the benchmark. Each row of
-    ``curve_path`` (CSV) is one evaluation. The best model is saved by EvalCallback; a
+    ``curve_path`` (CSV) is one evaluation, and the model it evaluated is kept in the run's
+    ``validations/steps_<n>/`` (model and VecNormalize statistics): the best row up to any
+    budget names the model the selection had chosen by then. The best model is saved by EvalCallback; a
     ``callback_on_new_best`` saves its VecNormalize statistics.
     """
 
@@ -145,6 +166,11 @@ class ValidationEval(EvalCallback):
                 "theta_iae_mean": result["theta_iae_mean"],
             }
             self.logger.record("eval/theta_iae_median", row["theta_iae_median"])
+            snapshot = snapshot_folder(self.curve_path.parent, self.num_timesteps)
+            snapshot.mkdir(parents=True, exist_ok=True)
+            self.model.save(snapshot / "model.zip")
+            if self.model.get_vec_normalize_env() is not None:
+                self.model.get_vec_normalize_env().save(str(snapshot / "vecnormalize.pkl"))
             if self.curve_path.exists() and _header(self.curve_path) != list(CURVE_FIELDS):
                 trim_curve(self.curve_path, self.num_timesteps)  # rewritten with today's columns
             new = not self.curve_path.exists()
@@ -154,6 +180,21 @@ class ValidationEval(EvalCallback):
                     writer.writeheader()
                 writer.writerow(row)
         return keep_going
+
+
+class CPUBudget(BaseCallback):
+    """Stops the run once its clock has spent ``seconds`` of CPU (every invocation counted)."""
+
+    def __init__(self, clock: RunClock, seconds: float):
+        super().__init__()
+        self.clock = clock
+        self.seconds = float(seconds)
+
+    def _on_step(self) -> bool:
+        if self.clock.cpu_seconds() < self.seconds:
+            return True
+        print(f"CPU budget of {self.seconds:.0f} s spent at {self.num_timesteps} steps", flush=True)
+        return False
 
 
 class SaveNormalizer(BaseCallback):

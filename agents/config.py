@@ -58,6 +58,9 @@ class TrainConfig:
     """rl-zoo3 YAML file (default agents/zoo/<algo>.yml, <algo>_residual.yml for residual)"""
     n_envs: int | None = None
     """number of parallel environments (default: n_envs of the hyperparameter file)"""
+    cpu_budget: float | None = None
+    """stop once the run has used this many CPU seconds (training, validations and checkpoints
+    counted, over every invocation of a resumed run), even before timesteps; None: no limit"""
     eval_scenario: str = "pitch-hybrid"
     """scenario of the final held-out evaluation (selection validates on the training scenario)"""
     eval_episodes: int = 16
@@ -92,6 +95,10 @@ class TrainConfig:
         if not 1 <= self.eval_episodes <= len(VALIDATION_SEEDS):
             raise ValueError(
                 f"eval_episodes must be in 1..{len(VALIDATION_SEEDS)}, got {self.eval_episodes}"
+            )
+        if self.cpu_budget is not None and not (0 < self.cpu_budget < float("inf")):
+            raise ValueError(
+                f"cpu_budget must be a positive number of seconds, got {self.cpu_budget}"
             )
         if self.checkpoint_freq < 1:
             raise ValueError(f"checkpoint_freq must be >= 1, got {self.checkpoint_freq}")

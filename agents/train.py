@@ -32,7 +32,15 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.algos import algo_class
-from agents.callbacks import Checkpoints, RunClock, SaveNormalizer, ValidationEval, trim_curve
+from agents.callbacks import (
+    Checkpoints,
+    CPUBudget,
+    RunClock,
+    SaveNormalizer,
+    ValidationEval,
+    trim_curve,
+    trim_snapshots,
+)
 from agents.checkpoints import (
     checkpoint_every,
     load_checkpoint,
@@ -55,7 +63,8 @@ from hfv_gym.scenarios import get_scenario
 from hfv_gym.util.provenance import commit
 
 #: Fields that may change between invocations of one run (resuming with more steps, say).
-RESUMABLE_CHANGES = ("timesteps", "progress_bar", "verbose", "eval_freq", "checkpoint_freq")
+RESUMABLE_CHANGES = ("timesteps", "cpu_budget", "progress_bar", "verbose", "eval_freq",
+                     "checkpoint_freq")  # fmt: skip
 #: Seed offset of each resume's training environments, far from every other seed in use.
 RESUME_SEED_STRIDE = 100_000_000
 
@@ -114,6 +123,7 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
         start, clock = 0, RunClock()
     # Nothing the killed attempt did after the checkpoint (or an earlier run, from 0) stays.
     trim_curve(run_dir / "eval_curve.csv", start)
+    trim_snapshots(run_dir, start)
     if resume_from is not None:
         restore_selection(resume_from, best_dir)
     elif best_dir.exists():
@@ -124,6 +134,8 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
     print(f"{run_dir}: a checkpoint every {every} steps", flush=True)
     checkpoints = Checkpoints(every, ckpt_dir, clock, selection=best_dir, verbose=config.verbose)
     callbacks = [checkpoints]
+    if config.cpu_budget is not None:
+        callbacks.append(CPUBudget(clock, config.cpu_budget))
     if config.eval_freq > 0:
         best_dir.mkdir(exist_ok=True)
         callbacks.append(
@@ -148,7 +160,9 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
             )
         )
     remaining = total - model.num_timesteps
-    if remaining > 0:
+    if config.cpu_budget is not None and clock.cpu_seconds() >= config.cpu_budget:
+        print(f"{run_dir} has spent its CPU budget ({config.cpu_budget:.0f} s)", flush=True)
+    elif remaining > 0:
         model.learn(
             remaining,
             callback=CallbackList(callbacks),
@@ -161,8 +175,9 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
     model.save(run_dir / "final_model.zip")
     if model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().save(str(run_dir / "final_vecnormalize.pkl"))
+    spent = clock.state(model.num_timesteps)  # the final evaluation below is not training
 
-    metadata = _metadata(config, command, hp, n_envs, model, clock, run_dir)
+    metadata = _metadata(config, command, hp, n_envs, model, spent, run_dir)
     (run_dir / "metadata.json").write_text(json.dumps(metadata, indent=2))
     return run_dir
 
@@ -190,7 +205,7 @@ def _check_same_run(path: Path, config: TrainConfig) -> None:
         )
 
 
-def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
+def _metadata(config, command, hp, n_envs, model, spent: dict, run_dir: Path) -> dict:
     """Everything needed to say what made the run, and how it did on held-out seeds."""
     from agents.evaluate import evaluate
     from agents.registry import load_run_policy
@@ -218,9 +233,10 @@ def _metadata(config, command, hp, n_envs, model, clock, run_dir: Path) -> dict:
         "commit": commit(),
         "timesteps": int(model.num_timesteps),
         "n_envs": n_envs,
-        "wall_seconds": round(clock.seconds(), 1),
-        "cpu_seconds": round(clock.cpu_seconds(), 1),
-        "invocations": clock.invocations + 1,  # > 1: resumed; the command is the last one
+        "wall_seconds": round(spent["wall_seconds"], 1),
+        "cpu_seconds": round(spent["cpu_seconds"], 1),
+        "cpu_budget": config.cpu_budget,
+        "invocations": spent["invocations"],  # > 1: resumed; the command is the last one
         "hyperparams_file": os.path.relpath(hp.source),
         "hyperparams": hp.raw,
         "normalize": hp.normalize,
