@@ -9,8 +9,10 @@ block no suite, no validation and no agent training uses (a test checks it).
 The optimizer is optuna's CMA-ES sampler; the search space is the controller's knobs of
 :mod:`baselines.tuning` on the scenario's nominal design model, and the first trial is the
 as-designed gains, so the curve starts where the hand design stands. The budget is a number of
-episodes; every trial records the environment steps and the CPU seconds it used, the axis on
-which tuning and learning curves are compared.
+episodes and, optionally, CPU seconds (``--cpu-budget``: the run stops at whichever it reaches
+first, as ``hfv-train --cpu-budget`` does); every trial records the environment steps and the CPU
+seconds it used (the sampler's work included), the axis on which tuning and learning curves are
+compared, and its knobs, so the gains the tuner would ship at any budget can be rebuilt.
 
 A run lives in its folder: ``study.db`` (optuna's SQLite storage; a killed run resumes from it,
 its unfinished trial marked failed and redone), ``curve.csv`` and ``result.json`` (the best
@@ -63,6 +65,8 @@ CURVE_FIELDS = (
     "theta_iae_median",
     "best_theta_iae_median",
 )
+#: Each knob's value in a trial is the curve's column ``KNOB_PREFIX + knob name``.
+KNOB_PREFIX = "knob_"
 STUDY = "hfv-tune"
 OBJECTIVE = "mean episode return of the env's reward (hfv_gym.reward), the agents' objective"
 
@@ -94,9 +98,7 @@ def objective(controller: str, design, scenario: str, seeds, values: dict) -> di
     """One trial: the controller with ``values`` on the tuning episodes."""
     gains = with_knobs(controller, design, values)
     policy = CONTROLLERS[controller](design, gains=gains)
-    tic = time.process_time()
-    out = score(policy, scenario, seeds)
-    return out | {"cpu_seconds": time.process_time() - tic}
+    return score(policy, scenario, seeds)
 
 
 def _optuna():
@@ -134,8 +136,9 @@ def complete_trials(study) -> list:
 
 
 def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_trial: int,
-         seed: int, run_dir: Path, log=print) -> dict:  # fmt: skip
-    """Tune (or resume tuning) until the budget of episodes is spent; write the run's files."""
+         seed: int, run_dir: Path, log=print, cpu_budget: float | None = None) -> dict:  # fmt: skip
+    """Tune (or resume tuning) until the budget of episodes, or of CPU seconds if one is given,
+    is spent; write the run's files."""
     if controller not in tunable():
         raise ValueError(f"unknown tunable controller {controller!r}; valid: {tunable()}")
     if scenario not in TUNING_SCENARIOS:
@@ -147,10 +150,15 @@ def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_tria
             budget_episodes < episodes_per_trial:  # fmt: skip
         raise ValueError(f"budget must be an integer number of episodes >= episodes per trial "
                          f"({episodes_per_trial}), got {budget_episodes!r}")  # fmt: skip
+    if cpu_budget is not None and (isinstance(cpu_budget, bool) or
+                                   not 0 < float(cpu_budget) < float("inf")):  # fmt: skip
+        raise ValueError(f"cpu budget must be a positive number of seconds, got {cpu_budget!r}")
     n_trials = budget_episodes // episodes_per_trial
     run_dir.mkdir(parents=True, exist_ok=True)
     config = {"controller": controller, "scenario": scenario, "budget_episodes": budget_episodes,
               "episodes_per_trial": episodes_per_trial, "seed": seed}  # fmt: skip
+    if cpu_budget is not None:  # absent, not null: a run made without it keeps its config
+        config["cpu_budget"] = float(cpu_budget)
     config_file = run_dir / "config.json"
     if config_file.exists():
         previous = json.loads(config_file.read_text())
@@ -174,11 +182,20 @@ def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_tria
         done = len(complete_trials(study))
         if done:
             log(f"{run_dir}: resuming after {done} of {n_trials} trials")
+        def spent() -> float:
+            return sum(t.user_attrs["cpu_seconds"] for t in complete_trials(study))
+
         while len(complete_trials(study)) < n_trials:
+            if cpu_budget is not None and spent() >= cpu_budget:
+                log(f"CPU budget of {cpu_budget:.0f} s spent after "
+                    f"{len(complete_trials(study))} trials")  # fmt: skip
+                break
+            tic = time.process_time()
             trial = study.ask()
             values = {name: trial.suggest_float(name, lo, hi, log=log_scale)
                       for name, (lo, hi, log_scale) in space.items()}  # fmt: skip
             out = objective(controller, design, scenario, seeds, values)
+            out["cpu_seconds"] = time.process_time() - tic  # the sampler's ask counted
             for key in ("env_steps", "lost", "cpu_seconds", "theta_iae_median"):
                 trial.set_user_attr(key, out[key])
             study.tell(trial, out["objective"])
@@ -194,6 +211,7 @@ def tune(controller: str, scenario: str, budget_episodes: int, episodes_per_tria
 def write_outputs(run_dir: Path, study, config: dict, design, code: str) -> dict:
     """``curve.csv`` (cumulative budget and best-so-far per trial) and ``result.json``."""
     trials = sorted(complete_trials(study), key=lambda t: t.number)
+    knob_names = list(trials[0].params)
     rows, steps, cpu, best, best_iae = [], 0, 0.0, -np.inf, np.nan
     for i, t in enumerate(trials, start=1):
         steps += t.user_attrs["env_steps"]
@@ -201,9 +219,10 @@ def write_outputs(run_dir: Path, study, config: dict, design, code: str) -> dict
         iae = t.user_attrs["theta_iae_median"]
         if t.value > best:  # the best-so-far trial's IAE: what shipping now would give
             best, best_iae = t.value, iae
-        rows.append((i, steps, round(cpu, 3), t.value, best, t.user_attrs["lost"], iae, best_iae))
+        rows.append((i, steps, round(cpu, 3), t.value, best, t.user_attrs["lost"], iae, best_iae,
+                     *(t.params[k] for k in knob_names)))  # fmt: skip
     with open(run_dir / "curve.csv", "w") as f:
-        f.write(",".join(CURVE_FIELDS) + "\n")
+        f.write(",".join(CURVE_FIELDS + tuple(KNOB_PREFIX + k for k in knob_names)) + "\n")
         f.writelines(",".join(str(v) for v in row) + "\n" for row in rows)
     best_trial = max(trials, key=lambda t: (t.value, -t.number))
     designed = next(t for t in trials if t.user_attrs.get("as_designed") or t.number == 0)
@@ -293,6 +312,8 @@ def main(argv=None) -> None:
     p.add_argument("--controller", required=True, choices=tunable())
     p.add_argument("--scenario", default="train", choices=TUNING_SCENARIOS)
     p.add_argument("--budget", type=int, default=1600, help="episodes in all")
+    p.add_argument("--cpu-budget", type=float, default=None,
+                   help="also stop once the trials have used this many CPU seconds")  # fmt: skip
     p.add_argument("--episodes-per-trial", type=int, default=16)
     p.add_argument("--seed", type=int, default=0, help="the sampler's seed")
     p.add_argument("--run-dir", type=Path, default=None,
@@ -301,7 +322,7 @@ def main(argv=None) -> None:
     run_dir = args.run_dir or Path("runs/tune") / f"{args.controller}_{args.scenario}_s{args.seed}"
     try:
         result = tune(args.controller, args.scenario, args.budget, args.episodes_per_trial,
-                      args.seed, run_dir)  # fmt: skip
+                      args.seed, run_dir, cpu_budget=args.cpu_budget)  # fmt: skip
     except ValueError as err:
         p.error(str(err))
     print(json.dumps({k: result[k] for k in ("knobs", "tuned_return", "as_designed_return")}))

@@ -78,8 +78,14 @@ def _run(tmp_path, name="run", **kw):
 def test_a_run_starts_from_the_design_spends_its_budget_and_records_it(tmp_path):
     result = _run(tmp_path)
     rows = (tmp_path / "run" / "curve.csv").read_text().splitlines()
-    assert rows[0] == ",".join(tune.CURVE_FIELDS) and len(rows) == 1 + 4
-    assert all(float(r.split(",")[-1]) > 0 for r in rows[1:])  # the best trial's theta IAE
+    knob_columns = [tune.KNOB_PREFIX + k for k in result["knobs"]]
+    assert rows[0] == ",".join(tune.CURVE_FIELDS + tuple(knob_columns)) and len(rows) == 1 + 4
+    best_iae = len(tune.CURVE_FIELDS) - 1
+    assert all(float(r.split(",")[best_iae]) > 0 for r in rows[1:])  # the best trial's theta IAE
+    # The best trial's knobs, read back from its row of the curve, are the shipped ones.
+    best_row = max(rows[1:], key=lambda r: float(r.split(",")[3])).split(",")
+    assert dict(zip(result["knobs"], map(float, best_row[len(tune.CURVE_FIELDS):]))) == \
+        pytest.approx(result["knobs"])  # fmt: skip
     first = rows[1].split(",")
     assert float(first[3]) == pytest.approx(result["as_designed_return"])
     steps = [int(r.split(",")[1]) for r in rows[1:]]
@@ -91,6 +97,20 @@ def test_a_run_starts_from_the_design_spends_its_budget_and_records_it(tmp_path)
         tune.TUNE_SEED_BASE,
         tune.TUNE_SEED_BASE + 1,
     ]
+
+
+def test_a_cpu_budget_ends_the_run_before_its_episodes_are_spent(tmp_path):
+    said = []
+    result = _run(tmp_path, budget_episodes=1000, cpu_budget=1e-9, log=said.append)
+    assert result["provenance"]["trials"] == 1  # the as-designed trial, then the budget is spent
+    assert result["provenance"]["config"]["cpu_budget"] == 1e-9
+    assert any("CPU budget" in line for line in said)
+
+
+@pytest.mark.parametrize("bad", [0.0, -5.0, float("nan"), float("inf")])
+def test_a_bad_cpu_budget_is_refused_by_value(tmp_path, bad):
+    with pytest.raises(ValueError, match=f"cpu budget .* got {bad}"):
+        _run(tmp_path, cpu_budget=bad)
 
 
 def test_a_killed_run_resumes_where_it_stopped(tmp_path, monkeypatch):
