@@ -97,16 +97,24 @@ def agent_plant(name_or_path: str | Path) -> str:
     return plant
 
 
-def load_run_policy(run_dir: Path, which: str, config):
-    """The ``best`` or ``final`` model of a run directory as a policy (FileNotFoundError)."""
+def load_run_policy(run_dir: Path, which: str | int, config):
+    """The ``best`` or ``final`` model of a run directory, or (an integer) the model its
+    validation at that many steps evaluated, as a policy (FileNotFoundError)."""
+    from agents.callbacks import snapshot_folder
+
     run_dir = Path(run_dir)
     if which == "best":
         model, normalizer = (
             run_dir / "best" / "best_model.zip",
             run_dir / "best" / "vecnormalize.pkl",
         )
-    else:
+    elif which == "final":
         model, normalizer = run_dir / "final_model.zip", run_dir / "final_vecnormalize.pkl"
+    elif isinstance(which, int) and not isinstance(which, bool):
+        folder = snapshot_folder(run_dir, which)
+        model, normalizer = folder / "model.zip", folder / "vecnormalize.pkl"
+    else:
+        raise ValueError(f"which must be 'best', 'final' or a validation's steps, got {which!r}")
     if not model.exists():
         raise FileNotFoundError(model)
     metadata = {

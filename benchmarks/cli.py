@@ -27,6 +27,7 @@ import sys
 import time
 from pathlib import Path
 
+from benchmarks import budget
 from benchmarks.policies import (
     check_names,
     make_policy,
@@ -459,6 +460,7 @@ def parser() -> argparse.ArgumentParser:
                        help="add results of uncommitted code, marked -dirty")  # fmt: skip
     board.add_argument("--scenarios", help="scenarios to add (default pitch-hybrid,heldout)")
     board.set_defaults(func=cmd_leaderboard)
+    budget.add_parser(sub)
     return p
 
 

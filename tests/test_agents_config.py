@@ -122,3 +122,9 @@ def test_validation_never_meets_a_benchmark_episode():
         validation_seeds(n_max + 1)
     with pytest.raises(ValueError, match="eval_episodes must be in"):
         TrainConfig(eval_episodes=0)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf")])
+def test_a_cpu_budget_must_be_positive_and_finite(bad):
+    with pytest.raises(ValueError, match=f"cpu_budget .* got {bad}"):
+        TrainConfig(cpu_budget=bad)

@@ -124,3 +124,28 @@ def test_selection_sees_only_the_validation_set(tmp_path, monkeypatch):
     assert len(selection) == 2  # the validations at 128 and 256 steps
     for scenario, seeds in selection:
         assert scenario == VALIDATION_SCENARIO and set(seeds) <= set(VALIDATION_SEEDS)
+
+
+def test_a_cpu_budget_stops_the_run_and_each_validation_keeps_its_model(tmp_path, capsys):
+    from agents.registry import load_run_policy
+
+    config = small_config(tmp_path, "ppo", timesteps=10**6, eval_freq=128, cpu_budget=2.0)
+    run_dir = train(config)
+    meta = json.loads((run_dir / "metadata.json").read_text())
+    assert "CPU budget of 2 s spent" in capsys.readouterr().out
+    assert meta["timesteps"] < 10**6 and meta["cpu_budget"] == 2.0
+    # The run stops at the first step past the budget: over it by less than one validation.
+    assert 2.0 <= meta["cpu_seconds"] < 2.0 + 5.0
+    rows = (run_dir / "eval_curve.csv").read_text().splitlines()[1:]
+    steps = sorted(int(r.split(",")[0]) for r in rows)
+    kept = sorted(int(p.name.removeprefix("steps_")) for p in (run_dir / "validations").iterdir())
+    assert kept == steps and steps
+    # The model a validation evaluated is the model the selection kept, for the best row.
+    best = max(rows, key=lambda r: float(r.split(",")[3])).split(",")
+    obs = np.zeros((1, 18), dtype=np.float32)
+    chosen = load_run_policy(run_dir, int(best[0]), config).predict(obs, deterministic=True)[0]
+    shipped = load_run_policy(run_dir, "best", config).predict(obs, deterministic=True)[0]
+    np.testing.assert_array_equal(chosen, shipped)
+    # A rerun of a spent run trains no further.
+    train(config)
+    assert "has spent its CPU budget" in capsys.readouterr().out
