@@ -35,6 +35,7 @@ COLUMNS = (
     "timesteps",
     "best model at",
     "wall time",
+    "CPU time",
     "commit",
     "held-out theta IAE (median, rad s)",
     "terminated",
@@ -65,6 +66,7 @@ def rows() -> list[tuple[str, ...]]:
                 f"{meta['timesteps']:,}",
                 _best_at(name) if meta.get("shipped_model") == "best" else "final",
                 f"{meta['wall_seconds'] / 60:.1f} min",
+                _cpu_time(meta),
                 meta["commit"][:12] + ("-dirty" if meta["commit"].endswith("-dirty") else ""),
                 f"{ev['theta_iae_median']:.5f} ({_on(meta)}{ev['scenario']}, seeds "
                 f"{first}-{last})",
@@ -72,6 +74,14 @@ def rows() -> list[tuple[str, ...]]:
             )
         )
     return out
+
+
+def _cpu_time(meta: dict) -> str:
+    """The CPU time a run spent; runs made before the clock recorded it say so."""
+    if meta.get("cpu_seconds") is None:
+        return "not recorded"
+    budget = meta.get("cpu_budget")
+    return f"{meta['cpu_seconds'] / 60:.1f} min" + (f" (budget {budget / 60:.0f})" if budget else "")
 
 
 def _on(meta: dict) -> str:

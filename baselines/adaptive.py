@@ -18,8 +18,11 @@ Deviations from the printed equations, each forced by them (``docs/model.md`` 4.
   plant ``e1 = x_m - x`` stays 0 up to the interpolation error of the maps in ``dS`` (below 1e-6
   relative, :func:`baselines.model.fit_in_dS`, which also interpolates ``expm(A_e dt)``).
 - P. The printed ``P = diag(15, 2, 0)`` (eq 48) is not positive definite. P solves
-  ``A_e(0)^T P + P A_e(0) = -Q`` (``scipy.linalg.solve_continuous_lyapunov``); construction checks
-  that it is a common Lyapunov matrix for ``A_e(dS)`` over ``|dS| <= dS_max``.
+  ``A_e(dS*)^T P + P A_e(dS*) = -Q`` (``scipy.linalg.solve_continuous_lyapunov``), and eq 49
+  needs it to be a common Lyapunov matrix for ``A_e(dS)`` over ``|dS| <= dS_max``, which
+  construction checks on a grid of dS. ``dS* = 0`` where that holds (the paper's design does);
+  else the grid point nearest 0 whose solution is common (on the winged cone's Mach 15
+  linearization, ``dS* = -dS_max``: the solution at 0 fails there). None: ValueError.
 - Laws. Eqs 50-56 are dimensionally inconsistent (``(R1 + R1,hvs) B P e1 x^T`` is not 1x3). The
   standard MRAC laws that make eq 47 non-positive are used, with the unknown ``Theta2*^-1``
   replaced by its sign (+1: inertia is positive):
@@ -69,6 +72,27 @@ def reference_error_matrix(
     return A_cl - l_theta * np.outer(E3, E3)
 
 
+def _eq49_violation(A_e: dict[float, np.ndarray], P: np.ndarray):
+    """The first ``(dS, eigenvalues)`` where ``A_e^T P + P A_e`` is not negative definite, or
+    ``(None, None)``."""
+    for d, M in A_e.items():
+        eig = np.linalg.eigvalsh(M.T @ P + P @ M)
+        if not (eig < 0).all():
+            return d, eig
+    return None, None
+
+
+def _common_lyapunov_matrix(A_e: dict[float, np.ndarray], Q: np.ndarray) -> np.ndarray:
+    """The Lyapunov solution of ``A_e(dS*)`` for the grid point ``dS*`` nearest 0 whose solution
+    satisfies eq 49 on the whole grid; the one at 0 if none does (construction then says where
+    eq 49 fails)."""
+    solutions = {d: solve_continuous_lyapunov(M.T, -Q) for d, M in A_e.items()}
+    for d in sorted(solutions, key=lambda d: (abs(d), d)):
+        if _eq49_violation(A_e, solutions[d])[0] is None:
+            return solutions[d]
+    return solutions[0.0]
+
+
 class ModelReferenceAdaptation:
     """State block ``[x_m (3), Theta1 (3), Theta2 (1)]`` per environment."""
 
@@ -96,7 +120,7 @@ class ModelReferenceAdaptation:
                     f"dS = {d:.3g}: {np.round(eig, 4).tolist()} (l_theta={gains.l_theta})"
                 )
         if gains.P is None:
-            P = solve_continuous_lyapunov(A_e[0.0].T, -np.diag(gains.Q))
+            P = _common_lyapunov_matrix(A_e, np.diag(gains.Q))
         else:
             P = np.array(gains.P, dtype=float)
             if P.shape != (3, 3) or not np.allclose(P, P.T):
@@ -106,13 +130,12 @@ class ModelReferenceAdaptation:
             raise ValueError(
                 f"AdaptiveGains: P is not positive definite, eigenvalues {eig_P.tolist()}"
             )
-        for d, M in A_e.items():
-            eig = np.linalg.eigvalsh(M.T @ P + P @ M)
-            if not (eig < 0).all():
-                raise ValueError(
-                    f"AdaptiveGains: A_e^T P + P A_e is not negative definite at dS = {d:.3g} "
-                    f"(eigenvalues {np.round(eig, 4).tolist()}); eq 49 fails"
-                )
+        d, eig = _eq49_violation(A_e, P)
+        if d is not None:
+            raise ValueError(
+                f"AdaptiveGains: A_e^T P + P A_e is not negative definite at dS = {d:.3g} "
+                f"(eigenvalues {np.round(eig, 4).tolist()}); eq 49 fails"
+            )
         self.P = P
         self._P = tuple(float(p) for p in P.ravel())
         grid3 = np.array([-dS_max, 0.0, dS_max])

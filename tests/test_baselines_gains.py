@@ -115,6 +115,21 @@ def test_lyapunov_P_is_positive_definite_and_solves_eq_49(design):
         assert np.all(np.linalg.eigvalsh(A_e.T @ P + P @ A_e) < 0)
 
 
+def test_where_the_lyapunov_matrix_at_zero_fails_eq_49_one_from_another_morph_is_taken():
+    """On the winged cone's Mach 15 linearization the solution at dS = 0 is not common to the
+    grid; the one at the grid point nearest 0 that is (here -dS_max) satisfies eq 49 at every
+    dS, and it solves the Lyapunov equation there."""
+    c = AdaptiveNDI(make_env("pitch-hybrid", preset="wc-m15").unwrapped.design_model())
+    Q = -np.diag(AdaptiveGains().Q)
+    at = {dS: reference_error_matrix(c.model, c.ndi, c.mrac.gains.l_theta, dS)
+          for dS in np.linspace(-c.model.dS_max, c.model.dS_max, 9)}  # fmt: skip
+    assert not np.allclose(at[0.0].T @ c.mrac.P + c.mrac.P @ at[0.0], Q, atol=1e-6)
+    low = at[-c.model.dS_max]
+    np.testing.assert_allclose(low.T @ c.mrac.P + c.mrac.P @ low, Q, atol=1e-6)
+    for A_e in at.values():
+        assert np.all(np.linalg.eigvalsh(A_e.T @ c.mrac.P + c.mrac.P @ A_e) < 0)
+
+
 @pytest.mark.parametrize("phi", [200.0, 250.0, 1000.0])
 def test_observer_switching_gain_times_dt_must_stay_below_two(design, phi):
     with pytest.raises(ValueError, match="dt must be < 2"):

@@ -186,11 +186,27 @@ def test_the_section_puts_each_controller_on_both_plants_side_by_side():
         tidy().assign(scenario=lambda d: d.scenario.str.replace("wc/", "other/")))) == []
 
 
-def test_a_design_that_fails_on_the_winged_cone_is_reported_not_run():
+def test_every_controller_builds_on_the_winged_cone_design_model():
+    from baselines import CONTROLLERS, tuned_names
     from benchmarks.runner import winged_cone_not_buildable
 
+    suite = SUITES["quick"].select(["wc/pitch-hybrid", "wc-linear/pitch-hybrid"])
+    assert winged_cone_not_buildable(suite, [*CONTROLLERS, *tuned_names()]) == {}
+
+
+def test_a_design_that_fails_on_the_winged_cone_is_reported_not_run(monkeypatch):
+    import benchmarks.runner
+    from benchmarks.runner import winged_cone_not_buildable
+
+    real = benchmarks.runner.make_policy
+
+    def refuses_the_winged_cone(policy, design):  # a designer's own refusal, as eq 49's was
+        if policy == "ndi-adaptive" and design.flight_condition is not None:
+            raise ValueError("AdaptiveGains: eq 49 fails (stand-in)")
+        return real(policy, design)
+
+    monkeypatch.setattr(benchmarks.runner, "make_policy", refuses_the_winged_cone)
     suite = SUITES["quick"].select(["wc/pitch-hybrid", "wc-linear/pitch-hybrid", "pitch-hybrid"])
-    # the adaptive laws' Lyapunov check (eq 49) fails on wc-m15; LQR designs there
     not_run = winged_cone_not_buildable(suite, ["ndi-adaptive", "lqr-integral"])
     assert list(not_run) == ["ndi-adaptive"]
     assert sorted(not_run["ndi-adaptive"]["scenarios"]) == ["wc-linear/pitch-hybrid",
