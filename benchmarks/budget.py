@@ -51,11 +51,13 @@ class Track:
     train: str  # the training (and tuning) scenario
     evaluate: str  # the scenario of the budget curve
     judged: tuple[str, ...]  # the scenarios of the verdict
+    run_tag: str  # the learned runs' directory is <algo>_budget_<run_tag>_s0
 
 
 TRACKS = {
-    "ideal": Track("train", "pitch-hybrid", ("pitch-hybrid", "heldout")),
-    "actuated": Track("train-actuated", "pitch-actuated", ("pitch-actuated", "heldout-actuated")),
+    "ideal": Track("train", "pitch-hybrid", ("pitch-hybrid", "heldout"), "train"),
+    "actuated": Track("train-actuated", "pitch-actuated", ("pitch-actuated", "heldout-actuated"),
+                      "actuated"),
 }
 
 
@@ -66,7 +68,7 @@ def classical() -> list[str]:
 
 
 def agent_run(runs: Path, algo: str, track: str) -> Path:
-    return Path(runs) / f"{algo}_budget_{track}_s0"
+    return Path(runs) / f"{algo}_budget_{TRACKS[track].run_tag}_s0"
 
 
 def tuning_run(runs: Path, controller: str, track: str) -> Path:
