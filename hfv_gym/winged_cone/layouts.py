@@ -34,6 +34,7 @@ STATE = Layout(
         ("x_c", 3),  # current references
         ("next_cmd", 1),  # time of the next command change, s (inf: none)
         ("dS", 1),  # area change now, m^2 (eq 80)
+        ("phase_sine", 1),  # sin(w t + phase) of eq 82 at the current step's t
         ("history", 4 * (MAX_SENSOR_DELAY + 1)),  # ring of true [x, delta] per step
     ],
 )

@@ -98,8 +98,9 @@ def derivatives(t, s, V, gamma, h, alpha, q, beta, beta_dot, delta, delta_dot, b
     s`` (``s`` the disturbance's phase sine at ``t``), the engine and (``actuated``) the servo;
     ``delta`` is the deflection from trim."""
     dS = morph_area(t, rec[_E.morph_time], rec[_E.morph_amplitude], cfg[_C.morph_rate])
+    area_ratio = 1.0 + dS / cfg[_C.area] if dS != 0.0 else 1.0  # the same, without a division
     V_dot, gamma_dot, h_dot, alpha_dot, q_dot = vehicle_rates(
-        V, gamma, h, alpha, q, beta, cfg[_C.delta_trim] + delta, 1.0 + dS / cfg[_C.area],
+        V, gamma, h, alpha, q, beta, cfg[_C.delta_trim] + delta, area_ratio,
         rec[_E.inertia_ratio], cfg[_C.elevator_lift], rec[_E.amplitude] * s,
         rec[_E.amplitude + 1] * s, rec[_E.amplitude + 2] * s,
     )  # fmt: skip
@@ -112,20 +113,24 @@ def derivatives(t, s, V, gamma, h, alpha, q, beta, beta_dot, delta, delta_dot, b
 
 
 @_inline
-def rk4(t, dt, n, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg, actuated, limit):
+def rk4(t, dt, n, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg, actuated, limit,
+        s_t):  # fmt: skip
     """``n`` classical Runge-Kutta substeps of ``dt / n`` from ``t``; with the servo, after each
     substep its rate is kept within ``R`` and the deflection within ``limit`` (an inelastic
-    stop), as :mod:`hfv_gym.actuator` specifies."""
+    stop), as :mod:`hfv_gym.actuator` specifies. ``s_t`` is ``sin(w t + phase)`` (eq 82) at
+    ``t``. Returns the state, then the time of the last stage and the phase sine there."""
     h = dt / n
     disturbed = (
         rec[_E.amplitude] != 0.0 or rec[_E.amplitude + 1] != 0.0 or rec[_E.amplitude + 2] != 0.0
     )
-    s_end = disturbance_phase(t, rec, disturbed)
+    s_end = s_t if disturbed else 0.0
+    t_end = t
     for j in range(n):
         tj = t + j * h
         s_start = s_end  # the stages at t, t + h/2 (twice) and t + h share three phases
         s_mid = disturbance_phase(tj + 0.5 * h, rec, disturbed)
-        s_end = disturbance_phase(tj + h, rec, disturbed)
+        t_end = tj + h
+        s_end = disturbance_phase(t_end, rec, disturbed)
         k1 = derivatives(tj, s_start, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec,
                          cfg, actuated)  # fmt: skip
         a = 0.5 * h
@@ -161,7 +166,9 @@ def rk4(t, dt, n, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg,
             elif y7 < -limit:
                 y7 = -limit
                 y8 = y8 if y8 > 0.0 else 0.0
-    return y0, y1, y2, y3, y4, y5, y6, y7, y8
+    if not disturbed:  # s_end is 0, not the sine write_info shows (times are >= 0)
+        t_end = -1.0
+    return y0, y1, y2, y3, y4, y5, y6, y7, y8, t_end, s_end
 
 
 @_inline
@@ -236,8 +243,10 @@ def transition(i, a, rec, S, K, cfg, actuated):
     tm = rec[_E.morph_time]
     if t0 + dt > tm and t0 < tm + cfg[_C.morph_settled]:
         n = np.int64(cfg[_C.morph_substeps])
+    # S[i, _S.phase_sine] is the sine write_info took at this step's t, which is t0 (k dt).
     y = rk4(t0, dt, n, V, S[i, _S.gamma], S[i, _S.h], S[i, _S.alpha], S[i, _S.q], S[i, _S.beta],
-            S[i, _S.beta_dot], delta, delta_dot, beta_c, c, rec, cfg, actuated, limit)  # fmt: skip
+            S[i, _S.beta_dot], delta, delta_dot, beta_c, c, rec, cfg, actuated, limit,
+            S[i, _S.phase_sine])  # fmt: skip
     S[i, _S.V] = y[0]
     S[i, _S.gamma] = y[1]
     S[i, _S.h] = y[2]
@@ -252,6 +261,7 @@ def transition(i, a, rec, S, K, cfg, actuated):
     S[i, _S.x] = y[3] - cfg[_C.alpha_trim]
     S[i, _S.x + 1] = y[4]
     S[i, _S.x + 2] = y[3] + y[1] - cfg[_C.alpha_trim] - rec[_E.d_mu]
+    return y[9], y[10]
 
 
 @_inline
@@ -317,10 +327,16 @@ def observation(i, k, at_reset, rec, S, nkey, cfg, noisy, delayed, obs):
 
 
 @_inline
-def write_info(i, t, rec, S, info):
-    """The hidden truth of environment ``i`` at ``t`` into ``info[i]`` (``layouts.INFO``)."""
+def write_info(i, t, rec, S, info, t_known, s_known):
+    """The hidden truth of environment ``i`` at ``t`` into ``info[i]`` (``layouts.INFO``);
+    ``s_known`` is the disturbance's phase sine at ``t_known`` (reused if that is ``t``: the
+    same argument, the same sine). Keeps the phase sine at ``t`` for the next step's RK4."""
     info[i, _I.t] = t
-    s = math.sin(rec[_E.frequency] * t + rec[_E.phase])
+    if t_known == t:
+        s = s_known
+    else:
+        s = math.sin(rec[_E.frequency] * t + rec[_E.phase])
+    S[i, _S.phase_sine] = s
     for ch in range(3):
         info[i, _I.state + ch] = S[i, _S.x + ch]
         info[i, _I.disturbance + ch] = rec[_E.amplitude + ch] * s
@@ -412,17 +428,19 @@ def _advance_range(mode, lo, hi, a, mask, pool, S, K, nkey, cfg, obs, rewards, t
                 starving += 1
             at_reset = True
         rec = pool[K[i, _K.episode] % Q, i]
+        t_known = -1.0  # no phase sine known (times are >= 0)
+        s_known = 0.0
         if at_reset:
             initial(i, rec, S, K, nkey, cfg, noisy)
             k = 0
         else:
-            transition(i, a[i], rec, S, K, cfg, actuated)
+            t_known, s_known = transition(i, a[i], rec, S, K, cfg, actuated)
             k = K[i, _K.step] + 1
             K[i, _K.step] = k
         t = k * dt
         update_commands(i, t, rec, S, M)
         e0, e1, e2 = observation(i, k, at_reset, rec, S, nkey, cfg, noisy, delayed, obs)
-        write_info(i, t, rec, S, info)
+        write_info(i, t, rec, S, info, t_known, s_known)
         if at_reset:
             if mode == MODE_STEP:  # a NEXT_STEP autoreset step
                 rewards[i] = 0.0
