@@ -343,7 +343,8 @@ class WingedConeVectorEnv(BatchedVectorEnv):
                   info, counts)  # fmt: skip
         if bad:
             return bad, 0, 0
-        done, starving, non_finite = counts.sum(axis=0).tolist()
+        done, starving, non_finite = (counts.sum(axis=0).tolist() if len(counts) > 1
+                                      else counts[0].tolist())  # fmt: skip
         if non_finite:
             state = info[:, INFO.slice("state")]
             lost = terminated & ~np.isfinite(self._S[:, : STATE.at.beta]).all(axis=1)
