@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 from hfv_gym import DesignModel
 
@@ -198,6 +198,36 @@ class AdaptiveGains:
             )
         if not math.isfinite(self.l_theta):
             raise ValueError(f"AdaptiveGains.l_theta must be finite, got {self.l_theta!r}")
+
+
+@dataclass(frozen=True)
+class PaperGains:
+    """The paper's four controllers' gains in one object (:mod:`baselines.ndi`): the nominal
+    NDI's, the adaptive laws' and the sliding-mode observer's.
+
+    Each controller takes the parts its structure has and ignores the others: ``ndi-nominal``
+    ``ndi``, ``ndi-adaptive`` ``ndi`` and ``adaptation``, ``ndi-smo`` ``ndi`` and ``observer``,
+    ``ndi-hybrid`` all three. It is what ``gains=`` of those controllers takes (as every other
+    controller takes its one gains class), so :mod:`baselines.tuning` can address a knob to a
+    field of one part.
+    """
+
+    ndi: NDIGains = field(default_factory=NDIGains)
+    adaptation: AdaptiveGains = field(default_factory=AdaptiveGains)
+    observer: ObserverGains = field(default_factory=ObserverGains)
+
+    def __post_init__(self) -> None:
+        for name, cls in (("ndi", NDIGains), ("adaptation", AdaptiveGains),
+                          ("observer", ObserverGains)):  # fmt: skip
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"PaperGains.{name} must be a {cls.__name__}, "
+                                 f"got {getattr(self, name)!r}")  # fmt: skip
+
+    @classmethod
+    def for_design(cls, design: DesignModel) -> PaperGains:
+        """What each of the four takes without explicit gains: ``NDIGains.for_design``, the
+        printed ``AdaptiveGains()`` and ``ObserverGains.for_design``."""
+        return cls(NDIGains.for_design(design), AdaptiveGains(), ObserverGains.for_design(design))
 
 
 @dataclass(frozen=True)

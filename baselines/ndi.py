@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from baselines.adaptive import ModelReferenceAdaptation
 from baselines.backend import mat_vec
-from baselines.gains import AdaptiveGains, NDIGains, ObserverGains
+from baselines.gains import AdaptiveGains, NDIGains, ObserverGains, PaperGains
 from baselines.model import pinv_entries
 from baselines.observer import SlidingModeObserver
 from baselines.policy import Controller, Signals
@@ -57,8 +57,18 @@ class _PaperNDI(Controller):
         ndi: NDIGains | None = None,
         adaptation: AdaptiveGains | None = None,
         observer: ObserverGains | None = None,
+        *,
+        gains: PaperGains | None = None,
     ) -> None:
         super().__init__(design)
+        if gains is not None:
+            given = [n for n, g in (("ndi", ndi), ("adaptation", adaptation),
+                                    ("observer", observer)) if g is not None]  # fmt: skip
+            if given:
+                raise ValueError(f"{self.label}: give gains=PaperGains(...) or {given}, not both")
+            if not isinstance(gains, PaperGains):
+                raise ValueError(f"{self.label}: gains must be a PaperGains, got {gains!r}")
+            ndi, adaptation, observer = gains.ndi, gains.adaptation, gains.observer
         self.ndi = ndi if ndi is not None else NDIGains.for_design(design)
         self.w = tuple(float(w) for w in self.ndi.w)
         self.w_hvs = tuple(float(w) for w in self.ndi.w_hvs)
@@ -79,6 +89,12 @@ class _PaperNDI(Controller):
             self.smo = SlidingModeObserver(self.model, gains)
             labels += self.smo.labels
         self.state_labels = labels
+        # every part, used or not, as make_controller(..., gains=) and hfv-tune pass them
+        self.gains = PaperGains(
+            ndi=self.ndi,
+            adaptation=adaptation if adaptation is not None else AdaptiveGains(),
+            observer=observer if observer is not None else ObserverGains.for_design(design),
+        )
         self._j = len(self.mrac.labels) if self.mrac is not None else 0  # first observer column
 
     def _fresh(self, sig: Signals, xp) -> list:

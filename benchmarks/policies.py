@@ -17,7 +17,9 @@ REFERENCE_POLICY = "repaired-hybrid-ndi"
 
 def classical_names() -> list[str]:
     """Names of the classical controllers (``baselines.CONTROLLERS``), in registry order, then
-    those with shipped tuned gains as ``<name>@tuned`` (``baselines.tuned_names()``)."""
+    those with shipped tuned gains as ``<name>@tuned`` (``baselines.tuned_names()``).
+    ``ndi-nonlinear`` has no tuned twin: it runs on the winged cone only and hfv-tune tunes on
+    the ``table2`` plant's training scenarios (``baselines.tuning.UNTUNED``)."""
     baselines = importlib.import_module("baselines")
     registry = getattr(baselines, "CONTROLLERS", None)
     if registry is None:

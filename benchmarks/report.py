@@ -329,6 +329,31 @@ def alias_note(meta: dict) -> str:
     )
 
 
+#: The suffix of a classical controller run with the gains hfv-tune shipped (baselines.tuning).
+TUNED_SUFFIX = "@tuned"
+
+
+def tuned_note(summary: pd.DataFrame) -> str:
+    """Which policies are a controller's tuned twin, and why ``ndi-nonlinear`` has none; empty
+    when the run has no ``@tuned`` policy."""
+    policies = list(dict.fromkeys(summary["policy"]))
+    tuned = [p for p in policies if p.endswith(TUNED_SUFFIX)]
+    if not tuned:
+        return ""
+    text = (
+        f"{', '.join(f'`{p}`' for p in tuned)}: the controller with the gains `hfv-tune` tuned on "
+        "`train` (instant elevator) or `train-actuated` (servo, delay), the agents' training "
+        "scenarios and objective, beside the same controller as designed (`docs/tuning.md`); "
+        "the paper's four keep their structure, only their gains are tuned."
+    )
+    if any(p == "ndi-nonlinear" for p in policies):
+        text += (
+            " `ndi-nonlinear` has no tuned twin: it runs on the winged cone only, and `hfv-tune` "
+            "tunes on the `table2` plant's training scenarios, where it cannot be built."
+        )
+    return text
+
+
 # -- the winged cone: the linear model against its nonlinear truth ------------------------------
 
 #: A linear design "holds" at a point of the theta-step envelope when no nonlinear episode lost
@@ -811,6 +836,8 @@ def report_markdown(df, summary, paired, meta, figures_made: dict[str, str], mar
         scenario_lines(summary),
         "",
         alias_note(meta),
+        "",
+        tuned_note(summary),
         "",
         *winged_cone_section(summary, meta),
         *sign_asymmetry_section(summary, fmt),

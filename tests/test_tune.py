@@ -123,7 +123,8 @@ def test_a_run_refuses_another_configuration_in_its_folder(tmp_path):
 
 
 @pytest.mark.parametrize("kw, named", [
-    ({"controller": "ndi-hybrid"}, "ndi-hybrid"), ({"scenario": "pitch-hybrid"}, "pitch-hybrid"),
+    ({"controller": "ndi-nonlinear"}, "ndi-nonlinear"),
+    ({"scenario": "pitch-hybrid"}, "pitch-hybrid"),
     ({"budget_episodes": 1}, "1"), ({"episodes_per_trial": 0}, "0"),
 ])  # fmt: skip
 def test_bad_arguments_are_refused_by_name(tmp_path, kw, named):
