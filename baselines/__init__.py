@@ -61,7 +61,9 @@ NONLINEAR_ONLY: tuple[str, ...] = ("ndi-nonlinear",)
 def make_controller(name: str, design_model: DesignModel, **gains) -> Controller:
     """Build the controller registered as ``name`` from a nominal design model.
 
-    ``gains`` are passed to the class's constructor (e.g. ``gains=RepairGains(omega=30)``);
+    ``gains`` are passed to the class's constructor (e.g. ``gains=RepairGains(omega=30)``; the
+    paper's four take ``gains=PaperGains(...)`` or their parts ``ndi=``, ``adaptation=``,
+    ``observer=``);
     without them each class takes its gains' ``for_design(design_model)``, derived from the
     model's ``dt`` and area (:mod:`baselines.gains`).
     ``"<name>@tuned"`` builds it with the gains ``hfv-tune`` shipped for the design model's kind
