@@ -186,12 +186,13 @@ def test_the_section_puts_each_controller_on_both_plants_side_by_side():
         tidy().assign(scenario=lambda d: d.scenario.str.replace("wc/", "other/")))) == []
 
 
-def test_every_controller_builds_on_the_winged_cone_design_model():
-    from baselines import CONTROLLERS, tuned_names
+def test_every_controller_as_designed_builds_on_the_winged_cone_design_model():
+    # (gains tuned on the paper's vehicle may not: the suite reports those as not run)
+    from baselines import CONTROLLERS
     from benchmarks.runner import winged_cone_not_buildable
 
     suite = SUITES["quick"].select(["wc/pitch-hybrid", "wc-linear/pitch-hybrid"])
-    assert winged_cone_not_buildable(suite, [*CONTROLLERS, *tuned_names()]) == {}
+    assert winged_cone_not_buildable(suite, list(CONTROLLERS)) == {}
 
 
 def test_a_design_that_fails_on_the_winged_cone_is_reported_not_run(monkeypatch):
