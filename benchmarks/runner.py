@@ -102,19 +102,25 @@ PACKAGES = ("hfv_gym", "baselines", "agents", "benchmarks")
 
 
 @functools.lru_cache(maxsize=1)
-def source_fingerprint() -> str:
-    """sha256 over the Python sources of the four packages and the shipped agents' files.
+#: Data files a policy is built from, beside the sources: the shipped agents and tuned gains.
+SHIPPED_DATA = {"agents": "trained", "baselines": "tuned"}
+
+
+def source_fingerprint(root: Path | None = None) -> str:
+    """sha256 over the Python sources of the four packages, the shipped agents' files and the
+    shipped tuned gains.
 
     It is part of every unit's definition, so a results folder never mixes units computed by
-    different code: after an edit, a rerun recomputes instead of resuming.
+    different code or gains: after an edit, a rerun recomputes instead of resuming.
     """
     h = hashlib.sha256()
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parent.parent if root is None else Path(root)
     for package in PACKAGES:
         folder = root / package
         files = sorted(folder.rglob("*.py"))
-        if package == "agents":
-            files += sorted(p for p in (folder / "trained").rglob("*") if p.is_file())
+        if package in SHIPPED_DATA:
+            data = folder / SHIPPED_DATA[package]
+            files += sorted(p for p in data.rglob("*") if p.is_file() and p.suffix != ".py")
         for path in files:
             if "__pycache__" in path.parts:
                 continue

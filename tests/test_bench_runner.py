@@ -336,3 +336,20 @@ def test_first_seeds_and_a_one_scenario_suite():
     assert one.name == "mine" and one.keys() == ["mine"]
     assert one.get("mine").seeds == (0, 1, 2) and one.get("mine").trace
     assert [len(u.cells) for u in make_units(one, ["x"])] == [1]
+
+
+def test_the_source_fingerprint_moves_with_a_source_an_agent_or_tuned_gains(tmp_path):
+    from benchmarks.runner import source_fingerprint
+
+    files = {"hfv_gym/a.py": "x = 1\n", "agents/trained/ppo/model.zip": "weights",
+             "baselines/tuned/lqr-integral_ideal.json": '{"knobs": {"R": 1.0}}'}  # fmt: skip
+    for name, text in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+    before = source_fingerprint(tmp_path)
+    assert source_fingerprint(tmp_path) == before
+    for name in files:
+        (tmp_path / name).write_text((tmp_path / name).read_text() + " ")
+        after = source_fingerprint(tmp_path)
+        assert after != before, name
+        before = after
