@@ -101,12 +101,17 @@ class UnitResult:
 PACKAGES = ("hfv_gym", "baselines", "agents", "benchmarks")
 
 
-@functools.lru_cache(maxsize=1)
 #: Data files a policy is built from, beside the sources: the shipped agents and tuned gains.
 SHIPPED_DATA = {"agents": "trained", "baselines": "tuned"}
 
 
-def source_fingerprint(root: Path | None = None) -> str:
+@functools.lru_cache(maxsize=1)
+def source_fingerprint() -> str:
+    """:func:`tree_fingerprint` of this checkout (computed once per process)."""
+    return tree_fingerprint(Path(__file__).resolve().parent.parent)
+
+
+def tree_fingerprint(root: Path) -> str:
     """sha256 over the Python sources of the four packages, the shipped agents' files and the
     shipped tuned gains.
 
@@ -114,7 +119,7 @@ def source_fingerprint(root: Path | None = None) -> str:
     different code or gains: after an edit, a rerun recomputes instead of resuming.
     """
     h = hashlib.sha256()
-    root = Path(__file__).resolve().parent.parent if root is None else Path(root)
+    root = Path(root)
     for package in PACKAGES:
         folder = root / package
         files = sorted(folder.rglob("*.py"))

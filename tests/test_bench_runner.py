@@ -339,7 +339,7 @@ def test_first_seeds_and_a_one_scenario_suite():
 
 
 def test_the_source_fingerprint_moves_with_a_source_an_agent_or_tuned_gains(tmp_path):
-    from benchmarks.runner import source_fingerprint
+    from benchmarks.runner import tree_fingerprint as source_fingerprint
 
     files = {"hfv_gym/a.py": "x = 1\n", "agents/trained/ppo/model.zip": "weights",
              "baselines/tuned/lqr-integral_ideal.json": '{"knobs": {"R": 1.0}}'}  # fmt: skip
