@@ -259,24 +259,26 @@ def verdict(results: Path) -> str:
                       f"{len(seeds[next(iter(seeds))])} seeds)", "",
                       "| method | policy | family | CPU s used | theta IAE median [95 % CI] "
                       "| lost |", "|---|---|---|---|---|---|"]  # fmt: skip
-            medians = {}
+            rank = {}  # the best of a family loses fewest episodes, then has the lowest median
             for method, policy in names.items():
                 x = np.array(list(seeds[method].values()))
-                medians[method] = float(np.median(x))
+                lost = _lost(metrics, scenario, policy)
+                rank[method] = (lost, float(np.median(x)))
                 lo, hi = bootstrap_ci(x)
                 family = "learned" if method in LEARNED else "classical"
                 lines.append(f"| {method} | `{policy}` | {family} | "
-                             f"{_budget_used(track, method):.0f} | {medians[method]:.3g} "
-                             f"[{lo:.3g}, {hi:.3g}] | {_lost(metrics, scenario, policy)} |")
-            best_c = min(classical(), key=lambda m: medians[m])
-            best_l = min(LEARNED, key=lambda m: medians[m])
+                             f"{_budget_used(track, method):.0f} | {rank[method][1]:.3g} "
+                             f"[{lo:.3g}, {hi:.3g}] | {lost} |")
+            best_c = min(classical(), key=lambda m: rank[m])
+            best_l = min(LEARNED, key=lambda m: rank[m])
             common = sorted(set(seeds[best_c]) & set(seeds[best_l]))
             d = paired_difference([seeds[best_l][s] for s in common],
                                   [seeds[best_c][s] for s in common])  # fmt: skip
             winner = best_l if d["median_hi"] < 0 else best_c if d["median_lo"] > 0 else None
-            lines += ["", f"Best learned (`{names[best_l]}`) minus best classical "
-                      f"(`{names[best_c]}`), paired over {len(common)} seeds: median "
-                      f"{d['median']:.3g} [{d['median_lo']:.3g}, {d['median_hi']:.3g}] rad s, "
+            lines += ["", f"Best learned (`{names[best_l]}`, {rank[best_l][0]} lost) minus best "
+                      f"classical (`{names[best_c]}`, {rank[best_c][0]} lost), paired over "
+                      f"{len(common)} seeds (a lost episode's IAE is inf): median "
+                      f"{d['median']:.3g} [{d['median_lo']:.3g}, {d['median_hi']:.3g}] rad s; "
                       f"learned wins on {d['win_rate']:.0%} of the seeds. "
                       + (f"**{'learned' if winner == best_l else 'classical'} wins** "
                          f"(the interval excludes 0)." if winner else
