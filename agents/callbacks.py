@@ -193,7 +193,8 @@ class CPUBudget(BaseCallback):
     def _on_step(self) -> bool:
         if self.clock.cpu_seconds() < self.seconds:
             return True
-        print(f"CPU budget of {self.seconds:.0f} s spent at {self.num_timesteps} steps", flush=True)
+        print(f"CPU budget of {self.seconds:.0f} s spent at {self.num_timesteps} steps",
+              flush=True)  # fmt: skip
         return False
 
 

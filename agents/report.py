@@ -81,7 +81,8 @@ def _cpu_time(meta: dict) -> str:
     if meta.get("cpu_seconds") is None:
         return "not recorded"
     budget = meta.get("cpu_budget")
-    return f"{meta['cpu_seconds'] / 60:.1f} min" + (f" (budget {budget / 60:.0f})" if budget else "")
+    spent = f"{meta['cpu_seconds'] / 60:.1f} min"
+    return spent + (f" (budget {budget / 60:.0f})" if budget else "")
 
 
 def _on(meta: dict) -> str:
