@@ -120,8 +120,8 @@ class ValidationEval(EvalCallback):
     so the curve's theta IAE is the one of ``metadata.json`` and of the benchmark. Each row of
     ``curve_path`` (CSV) is one evaluation, and the model it evaluated is kept in the run's
     ``validations/steps_<n>/`` (model and VecNormalize statistics): the best row up to any
-    budget names the model the selection had chosen by then. The best model is saved by EvalCallback; a
-    ``callback_on_new_best`` saves its VecNormalize statistics.
+    budget names the model the selection had chosen by then. The best model is saved by
+    EvalCallback; a ``callback_on_new_best`` saves its VecNormalize statistics.
     """
 
     def __init__(
