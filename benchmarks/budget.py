@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines import make_controller
-from baselines.tuning import tunable, with_knobs
+from baselines.tuning import TUNED_SUFFIX, with_knobs
 from benchmarks.tune import CURVE_FIELDS, KNOB_PREFIX, score
 from hfv_gym.stats import bootstrap_ci, paired_difference
 from hfv_gym.util.provenance import commit
@@ -40,7 +40,8 @@ from hfv_gym.vector_env import HFVVectorEnv
 CPU_BUDGET = 900.0
 #: The learned methods, by hfv-train's algorithm names.
 LEARNED = ("ppo", "sac")
-#: The classical methods, by controller name.
+#: The classical methods, by controller name: those with a theta loop that hfv-tune tunes (the
+#: paper's literal four have none: they are tuned, but not a method of this study).
 CLASSICAL = ("lqr-integral", "pid-cascade", "indi", "repaired-hybrid-ndi")
 #: Episodes of each curve point (held-out seeds FINAL_EVAL_SEED + i).
 CURVE_EPISODES = 16
@@ -61,12 +62,6 @@ TRACKS = {
 }
 
 
-def classical() -> list[str]:
-    """The classical methods: the controllers with a theta loop that hfv-tune tunes (the
-    paper's literal four have none: they are tuned, but not a method of this study)."""
-    return [c for c in CLASSICAL if c in tunable()]
-
-
 def agent_run(runs: Path, algo: str, track: str) -> Path:
     return Path(runs) / f"{algo}_budget_{TRACKS[track].run_tag}_s0"
 
@@ -82,7 +77,7 @@ def agent_name(algo: str, track: str) -> str:
 
 def policies(track: str) -> dict[str, str]:
     """method -> the policy name the suite runs for it on ``track``."""
-    out = {c: f"{c}@tuned" for c in classical()}
+    out = {c: c + TUNED_SUFFIX for c in CLASSICAL}
     out.update({a: agent_name(a, track) for a in LEARNED})
     return out
 
@@ -163,7 +158,7 @@ def curves(runs: Path) -> list[dict]:
     """Every method's budget curve on every track (ValueError naming a missing run)."""
     out = []
     for track, spec in TRACKS.items():
-        for controller in classical():
+        for controller in CLASSICAL:
             for p in tuning_curve(tuning_run(runs, controller, track), controller, spec.evaluate):
                 out.append({"track": track, "method": controller, "family": "classical", **p})
         for algo in LEARNED:
@@ -190,7 +185,7 @@ def write_curves(points: list[dict], out: Path, command: str) -> tuple[Path, Pat
         writer.writerows({k: p[k] for k in CURVE_COLUMNS} for p in points)
     fig, axes = plt.subplots(1, len(TRACKS), figsize=(11, 4.2))
     for ax, (track, spec) in zip(axes, TRACKS.items()):
-        for method in classical() + list(LEARNED):
+        for method in CLASSICAL + LEARNED:
             rows = [p for p in points if p["track"] == track and p["method"] == method]
             if not rows:
                 continue
@@ -244,9 +239,9 @@ def _budget_used(track: str, method: str) -> float:
 
 def verdict(results: Path) -> str:
     """The verdict table (markdown) of a suite run of :func:`policies` on the judged scenarios."""
-    import pandas as pd
+    from benchmarks.report import load_metrics
 
-    metrics = pd.read_parquet(Path(results) / "metrics.parquet")
+    metrics = load_metrics(results)
     lines = []
     for track, spec in TRACKS.items():
         names = policies(track)
@@ -269,7 +264,7 @@ def verdict(results: Path) -> str:
                 lines.append(f"| {method} | `{policy}` | {family} | "
                              f"{_budget_used(track, method):.0f} | {rank[method][1]:.3g} "
                              f"[{lo:.3g}, {hi:.3g}] | {lost} |")
-            best_c = min(classical(), key=lambda m: rank[m])
+            best_c = min(CLASSICAL, key=lambda m: rank[m])
             best_l = min(LEARNED, key=lambda m: rank[m])
             common = sorted(set(seeds[best_c]) & set(seeds[best_l]))
             d = paired_difference([seeds[best_l][s] for s in common],

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from baselines.tuning import TUNED_SUFFIX, UNTUNED
 from benchmarks.policies import REFERENCE_POLICY
 from benchmarks.sign_asymmetry import sign_asymmetry_section
 from benchmarks.suite import THETA_STEP_BASE, WINGED_CONE_PREFIX
@@ -329,10 +330,6 @@ def alias_note(meta: dict) -> str:
     )
 
 
-#: The suffix of a classical controller run with the gains hfv-tune shipped (baselines.tuning).
-TUNED_SUFFIX = "@tuned"
-
-
 def tuned_note(summary: pd.DataFrame) -> str:
     """Which policies are a controller's tuned twin, and why ``ndi-nonlinear`` has none; empty
     when the run has no ``@tuned`` policy."""
@@ -346,11 +343,9 @@ def tuned_note(summary: pd.DataFrame) -> str:
         "scenarios and objective, beside the same controller as designed (`docs/tuning.md`); "
         "the paper's four keep their structure, only their gains are tuned."
     )
-    if any(p == "ndi-nonlinear" for p in policies):
-        text += (
-            " `ndi-nonlinear` has no tuned twin: it runs on the winged cone only, and `hfv-tune` "
-            "tunes on the `table2` plant's training scenarios, where it cannot be built."
-        )
+    for name, why in UNTUNED.items():
+        if name in policies:
+            text += f" `{name}` has no tuned twin: {why}."
     return text
 
 

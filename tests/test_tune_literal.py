@@ -162,7 +162,6 @@ def test_a_shipped_literal_file_builds_the_tuned_controller(tmp_path, monkeypatc
 def test_the_report_names_the_tuned_twins_and_why_ndi_nonlinear_has_none():
     import pandas as pd
 
-    assert report.TUNED_SUFFIX == tuning.TUNED_SUFFIX
     summary = pd.DataFrame({"policy": ["ndi-hybrid", "ndi-hybrid@tuned", "ndi-nonlinear"]})
     note = report.tuned_note(summary)
     assert "`ndi-hybrid@tuned`" in note and "`ndi-nonlinear` has no tuned twin" in note
