@@ -12,7 +12,11 @@ validation: the model the selection held at that CPU time (the best validation r
 a point of a tuning is a trial: the gains the tuner held then (the best tuning return so far).
 Each point is evaluated on the track's evaluation scenario on the held-out seeds of
 :data:`agents.config.FINAL_EVAL_SEED` (never used to select), by the benchmark's own rollout and
-metrics. ``RUNS`` holds the runs named as :func:`agent_run` and :func:`tuning_run` say.
+metrics. ``RUNS`` holds the runs named as :func:`agent_run` and :func:`tuning_run` say. Beside the
+study's methods the curves show every other method shipped for the track: the other tuned
+controllers (their tunings in ``RUNS/tune`` too) and every other agent trained on the track's
+scenario, from its run in ``RUNS`` (the folder name of its metadata's ``run_dir``) or, where that
+run is not there, as one point: the shipped agent at the CPU seconds it recorded.
 
 ``hfv-bench budget verdict RESULTS`` reads a suite run of the shipped equal-budget policies
 (:func:`policies`) and says which family wins on each judged scenario, with paired intervals.
@@ -150,20 +154,72 @@ def tuning_curve(run_dir: Path, controller: str, scenario: str) -> list[dict]:
     return points
 
 
-CURVE_COLUMNS = ("track", "method", "family", "cpu_seconds", "env_steps", "theta_iae_median",
-                 "lost")  # fmt: skip
+CURVE_COLUMNS = ("track", "method", "family", "study", "source", "cpu_seconds", "env_steps",
+                 "theta_iae_median", "lost")  # fmt: skip
+
+
+def other_tunings(track: str) -> list[str]:
+    """The tuned controllers shipped for ``track`` beside the study's (the paper's literal four)."""
+    from baselines.tuning import tunable, tuned_path
+
+    return [c for c in tunable() if c not in CLASSICAL and tuned_path(c, track).exists()]
+
+
+def other_agents(track: str) -> list[str]:
+    """The shipped agents trained on ``track``'s training scenario of the paper's vehicle,
+    beside the study's (other algorithms, seeds and step budgets)."""
+    from agents.registry import TRAINED_DIR, agent_plant, list_agents
+    from hfv_gym.plants import DEFAULT_PLANT
+
+    study = {agent_name(a, track) for a in LEARNED}
+    out = []
+    for name in list_agents():
+        meta = json.loads((TRAINED_DIR / name / "metadata.json").read_text())
+        if name not in study and meta["config"]["scenario"] == TRACKS[track].train \
+                and agent_plant(name) == DEFAULT_PLANT:  # fmt: skip
+            out.append(name)
+    return out
+
+
+def shipped_agent_curve(runs: Path, name: str, scenario: str) -> tuple[str, list[dict]]:
+    """A shipped agent's curve from its run in ``runs`` (named as its metadata's ``run_dir``) if
+    that run kept its validations' models; else one point: the shipped model at the budget it
+    recorded. Returns ``(source, points)``; ValueError if the agent recorded no CPU seconds."""
+    from agents.registry import TRAINED_DIR, load_agent
+
+    meta = json.loads((TRAINED_DIR / name / "metadata.json").read_text())
+    if meta.get("cpu_seconds") is None:
+        raise ValueError(f"agent {name} recorded no CPU seconds: retrain it by its metadata's "
+                         f"command ({meta['command']})")  # fmt: skip
+    run_dir = Path(runs) / Path(meta["run_dir"]).name
+    if (run_dir / "validations").is_dir():
+        return "validations", agent_curve(run_dir, scenario)
+    point = {"cpu_seconds": float(meta["cpu_seconds"]), "env_steps": int(meta["timesteps"]),
+             **_evaluate(load_agent(name), scenario)}  # fmt: skip
+    return "shipped", [point]
 
 
 def curves(runs: Path) -> list[dict]:
-    """Every method's budget curve on every track (ValueError naming a missing run)."""
+    """Every method's budget curve on every track (ValueError naming a missing run): the study's
+    (``study`` True: the runs of :func:`tuning_run` and :func:`agent_run`), then every other
+    tuned controller and shipped agent of the track."""
     out = []
     for track, spec in TRACKS.items():
+        def add(method, family, study, source, points):
+            out.extend({"track": track, "method": method, "family": family, "study": study,
+                        "source": source, **p} for p in points)  # fmt: skip
+
         for controller in CLASSICAL:
-            for p in tuning_curve(tuning_run(runs, controller, track), controller, spec.evaluate):
-                out.append({"track": track, "method": controller, "family": "classical", **p})
+            add(controller, "classical", True, "trials",
+                tuning_curve(tuning_run(runs, controller, track), controller, spec.evaluate))
         for algo in LEARNED:
-            for p in agent_curve(agent_run(runs, algo, track), spec.evaluate):
-                out.append({"track": track, "method": algo, "family": "learned", **p})
+            add(algo, "learned", True, "validations",
+                agent_curve(agent_run(runs, algo, track), spec.evaluate))
+        for controller in other_tunings(track):
+            add(controller, "classical", False, "trials",
+                tuning_curve(tuning_run(runs, controller, track), controller, spec.evaluate))
+        for name in other_agents(track):
+            add(name, "learned", False, *shipped_agent_curve(runs, name, spec.evaluate))
     return out
 
 
@@ -183,34 +239,43 @@ def write_curves(points: list[dict], out: Path, command: str) -> tuple[Path, Pat
         writer = csv.DictWriter(f, fieldnames=CURVE_COLUMNS)
         writer.writeheader()
         writer.writerows({k: p[k] for k in CURVE_COLUMNS} for p in points)
-    fig, axes = plt.subplots(1, len(TRACKS), figsize=(11, 4.2))
-    for ax, (track, spec) in zip(axes, TRACKS.items()):
-        for method in CLASSICAL + LEARNED:
-            rows = [p for p in points if p["track"] == track and p["method"] == method]
-            if not rows:
-                continue
-            x = [p["cpu_seconds"] for p in rows]
-            # A point with a lost episode has an infinite median IAE only if most are lost;
-            # a lost episode is marked by a cross either way.
-            y = [p["theta_iae_median"] for p in rows]
-            style = "-" if rows[0]["family"] == "classical" else "--"
-            (line,) = ax.step(x, y, where="post", ls=style, label=method)
-            lost = [(a, b) for a, b, p in zip(x, y, rows) if p["lost"] and math.isfinite(b)]
-            if lost:
-                ax.plot(*zip(*lost), "x", color=line.get_color())
-        ax.axvline(CPU_BUDGET, color="k", lw=0.8, ls=":")
-        ax.set(xscale="log", yscale="log", xlabel="CPU seconds spent (one process)",
-               ylabel="median theta IAE (rad s)",
-               title=f"{spec.evaluate} (trained/tuned on {spec.train})")  # fmt: skip
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+    # Top: the study's methods at equal budgets; bottom: every other shipped method of the track.
+    fig, axes = plt.subplots(2, len(TRACKS), figsize=(12, 9))
+    for row, study in enumerate((True, False)):
+        for ax, (track, spec) in zip(axes[row], TRACKS.items()):
+            shown = [p for p in points if p["track"] == track and p["study"] == study]
+            for method in dict.fromkeys(p["method"] for p in shown):
+                _draw(ax, [p for p in shown if p["method"] == method], method)
+            ax.axvline(CPU_BUDGET, color="k", lw=0.8, ls=":")
+            ax.set(xscale="log", yscale="log", xlabel="CPU seconds spent (one process)",
+                   ylabel="median theta IAE (rad s)",
+                   title=f"{spec.evaluate} (trained/tuned on {spec.train}): "
+                         + ("the study" if study else "every other method"))  # fmt: skip
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=6.5, ncol=2)
     fig.text(0.01, 0.01, stamp + f" | held-out seeds, {CURVE_EPISODES} episodes; "
-             "solid: tuned, dashed: learned; x: a lost episode", fontsize=6.5, color="0.4")
+             "solid: tuned, dashed: learned; o: a shipped agent whose run kept no validations "
+             "(its final budget only); x: a lost episode", fontsize=6.5, color="0.4")
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     figure = out / "budget_curves.png"
     fig.savefig(figure, dpi=110)
     plt.close(fig)
     return table, figure
+
+
+def _draw(ax, rows: list[dict], method: str) -> None:
+    x = [p["cpu_seconds"] for p in rows]
+    # A point with a lost episode has an infinite median IAE only if most are lost; a lost
+    # episode is marked by a cross either way.
+    y = [p["theta_iae_median"] for p in rows]
+    if rows[0]["source"] == "shipped":
+        (line,) = ax.plot(x, y, "o", label=method)
+    else:
+        style = "-" if rows[0]["family"] == "classical" else "--"
+        (line,) = ax.step(x, y, where="post", ls=style, label=method)
+    lost = [(a, b) for a, b, p in zip(x, y, rows) if p["lost"] and math.isfinite(b)]
+    if lost:
+        ax.plot(*zip(*lost), "x", color=line.get_color())
 
 
 def _per_seed(metrics, scenario: str, policy: str) -> dict[int, float]:

@@ -90,3 +90,39 @@ def test_the_verdict_refuses_a_run_without_the_study_policies(tmp_path):
         tmp_path / "metrics.parquet")
     with pytest.raises(ValueError, match="no pitch-hybrid episodes"):
         budget.verdict(tmp_path)
+
+
+def test_the_other_methods_of_a_track_are_its_other_shipped_policies():
+    ideal, actuated = budget.other_agents("ideal"), budget.other_agents("actuated")
+    assert {"td3", "ppo-lstm", "ppo_train_s0"} <= set(ideal)
+    assert {"ppo_actuated_s0", "sac_actuated"} <= set(actuated)
+    study = {budget.agent_name(a, t) for a in budget.LEARNED for t in budget.TRACKS}
+    assert not study & (set(ideal) | set(actuated))
+    assert "sac_wc" not in ideal + actuated  # the winged cone's: not on these axes
+    assert "ndi-hybrid" in budget.other_tunings("ideal")
+    assert not set(budget.CLASSICAL) & set(budget.other_tunings("actuated"))
+
+
+def test_an_agent_without_its_run_is_one_point_at_its_recorded_budget(tmp_path):
+    import json
+
+    from agents.registry import TRAINED_DIR
+
+    meta = json.loads((TRAINED_DIR / "sac" / "metadata.json").read_text())
+    source, points = budget.shipped_agent_curve(tmp_path, "sac", "pitch-hybrid")
+    assert source == "shipped" and len(points) == 1
+    assert points[0]["cpu_seconds"] == meta["cpu_seconds"]
+    assert points[0]["env_steps"] == meta["timesteps"]
+
+
+def test_an_agent_that_recorded_no_cpu_seconds_is_refused_by_name(tmp_path, monkeypatch):
+    import json
+
+    import agents.registry
+
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "metadata.json").write_text(json.dumps(
+        {"command": "hfv-train --algo ppo", "run_dir": "runs/old", "timesteps": 10}))
+    monkeypatch.setattr(agents.registry, "TRAINED_DIR", tmp_path)
+    with pytest.raises(ValueError, match="agent old recorded no CPU seconds.*hfv-train --algo"):
+        budget.shipped_agent_curve(tmp_path, "old", "pitch-hybrid")
