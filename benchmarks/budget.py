@@ -205,21 +205,21 @@ def curves(runs: Path) -> list[dict]:
     tuned controller and shipped agent of the track."""
     out = []
     for track, spec in TRACKS.items():
-        def add(method, family, study, source, points):
+        lines = []  # (method, family, study, source, points)
+        for c in CLASSICAL:
+            points = tuning_curve(tuning_run(runs, c, track), c, spec.evaluate)
+            lines.append((c, "classical", True, "trials", points))
+        for algo in LEARNED:
+            points = agent_curve(agent_run(runs, algo, track), spec.evaluate)
+            lines.append((algo, "learned", True, "validations", points))
+        for c in other_tunings(track):
+            points = tuning_curve(tuning_run(runs, c, track), c, spec.evaluate)
+            lines.append((c, "classical", False, "trials", points))
+        for name in other_agents(track):
+            lines.append((name, "learned", False, *shipped_agent_curve(runs, name, spec.evaluate)))
+        for method, family, study, source, points in lines:
             out.extend({"track": track, "method": method, "family": family, "study": study,
                         "source": source, **p} for p in points)  # fmt: skip
-
-        for controller in CLASSICAL:
-            add(controller, "classical", True, "trials",
-                tuning_curve(tuning_run(runs, controller, track), controller, spec.evaluate))
-        for algo in LEARNED:
-            add(algo, "learned", True, "validations",
-                agent_curve(agent_run(runs, algo, track), spec.evaluate))
-        for controller in other_tunings(track):
-            add(controller, "classical", False, "trials",
-                tuning_curve(tuning_run(runs, controller, track), controller, spec.evaluate))
-        for name in other_agents(track):
-            add(name, "learned", False, *shipped_agent_curve(runs, name, spec.evaluate))
     return out
 
 
