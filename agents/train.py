@@ -71,6 +71,7 @@ RESUME_SEED_STRIDE = 100_000_000
 
 def train(config: TrainConfig, command: str | None = None) -> Path:
     """Train (or resume) the run of ``config``; returns its run directory."""
+    code = commit()  # the code that runs, read before it runs (the tree may change meanwhile)
     # Seeding first.
     set_random_seed(config.seed)
     torch.set_num_threads(config.torch_threads)
@@ -177,7 +178,7 @@ def train(config: TrainConfig, command: str | None = None) -> Path:
         model.get_vec_normalize_env().save(str(run_dir / "final_vecnormalize.pkl"))
     spent = clock.state(model.num_timesteps)  # the final evaluation below is not training
 
-    metadata = _metadata(config, command, hp, n_envs, model, spent, run_dir)
+    metadata = _metadata(config, command, code, hp, n_envs, model, spent, run_dir)
     (run_dir / "metadata.json").write_text(json.dumps(metadata, indent=2))
     return run_dir
 
@@ -205,7 +206,8 @@ def _check_same_run(path: Path, config: TrainConfig) -> None:
         )
 
 
-def _metadata(config, command, hp, n_envs, model, spent: dict, run_dir: Path) -> dict:
+def _metadata(config, command, code: str, hp, n_envs, model, spent: dict, run_dir: Path
+              ) -> dict:  # fmt: skip
     """Everything needed to say what made the run, and how it did on held-out seeds."""
     from agents.evaluate import evaluate
     from agents.registry import load_run_policy
@@ -230,7 +232,7 @@ def _metadata(config, command, hp, n_envs, model, spent: dict, run_dir: Path) ->
         "env_id": plant_env_id(config.plant),
         "residual": config.residual,
         "residual_scale": config.residual_scale if config.residual else None,
-        "commit": commit(),
+        "commit": code,  # of the last invocation, as the command
         "timesteps": int(model.num_timesteps),
         "n_envs": n_envs,
         "wall_seconds": round(spent["wall_seconds"], 1),

@@ -103,7 +103,7 @@ class EpisodeTable:
         for suffix, plant in (("_sub", sub), ("_fine", augmented)):
             E[EPISODE.slice("phi" + suffix)].reshape(5, 6, n).transpose(2, 0, 1)[:] = plant[:, :5]
         maps = servo_maps(A, B, draws.actuator_frequency, servo.damping, config.dt,
-                          SERVO_SUBSTEPS, 3)  # fmt: skip
+                          SERVO_SUBSTEPS, 3, threads)  # fmt: skip
         for level, suffix in enumerate(("", "_sub", "_fine")):
             rows("servo_free" + suffix)[:] = maps[level, :, 0]
             rows("servo_saturated" + suffix)[:] = maps[level, :, 1]

@@ -96,11 +96,13 @@ def _balance_structured(M, d):
 
 
 @nb.njit(cache=True, inline="always")
-def _balance_general(M, d):
+def _balance_general(M, d, inv_d):
     """``d``: two sweeps of the Parlett-Reinsch iteration in powers of two; a row or column
-    whose partner is zero is shrunk alone."""
+    whose partner is zero is shrunk alone. ``inv_d`` holds ``1 / d`` as it goes: ``d`` holds
+    powers of two, so multiplying by it divides exactly, without 144 divisions."""
     for i in range(6):
         d[i] = 1.0
+        inv_d[i] = 1.0
     for _sweep in range(2):
         for i in range(6):
             r = 0.0
@@ -108,15 +110,19 @@ def _balance_general(M, d):
             for j in range(6):
                 if j != i:
                     r += abs(M[i, j]) * d[j]
-                    col += abs(M[j, i]) / d[j]
-            r /= d[i]
+                    col += abs(M[j, i]) * inv_d[j]
+            r *= inv_d[i]
             col *= d[i]
             if r > 0.0 and col > 0.0:
-                d[i] = math.ldexp(d[i], _pow2_exponent(r / col) // 2)
+                k = _pow2_exponent(r / col) // 2
             elif col > _LONE_NORM:
-                d[i] = math.ldexp(d[i], -_pow2_exponent(col / _LONE_NORM))
+                k = -_pow2_exponent(col / _LONE_NORM)
             elif r > _LONE_NORM:
-                d[i] = math.ldexp(d[i], _pow2_exponent(r / _LONE_NORM))
+                k = _pow2_exponent(r / _LONE_NORM)
+            else:
+                continue
+            d[i] = math.ldexp(d[i], k)
+            inv_d[i] = math.ldexp(inv_d[i], -k)
 
 
 @nb.njit(cache=True, inline="always")
@@ -157,7 +163,7 @@ def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
     if structured:
         _balance_structured(M, d)
     else:
-        _balance_general(M, d)
+        _balance_general(M, d, inv_d)
     squarings = _balanced_and_scaled(M, X, d, inv_d)
     _matmul6(X, X, X2, structured)
     _matmul6(X2, X, X3, structured)
@@ -221,20 +227,6 @@ def _power6(Y, p, out, base, tmp):
         for i in range(6):
             for j in range(6):
                 base[i, j] = tmp[i, j]
-
-
-@nb.njit(cache=True)
-def expm6_powers(Ms, p, out):
-    """``out[0, b] = expm(Ms[b])`` and ``out[k, b] = out[k - 1, b]**p`` for a stack of 6x6
-    matrices ``(n_b, 6, 6)``, ``out`` ``(levels, n_b, 6, 6)``: the exponential over a short time
-    and over ``p``, ``p^2``, ... times it. Raising to the power ``p`` takes fewer products than
-    the exponential of the longer time (four for ``p = 10`` against five plus the squarings),
-    and agrees with it to round-off."""
-    X, X2, X3, X4, P, T, d, inv_d = _expm_scratch()
-    for b in range(Ms.shape[0]):
-        _expm6(Ms[b], out[0, b], 6, X, X2, X3, X4, P, T, d, inv_d)
-        for k in range(1, out.shape[0]):
-            _power6(out[k - 1, b], p, out[k, b], X, P)
 
 
 @nb.njit(cache=True)
@@ -364,3 +356,165 @@ def zoh_maps(A, B, amplitude, omega, dt: float, out, threads: int = 1) -> None:
     """:func:`_zoh_maps` on ``threads`` threads (one unless asked; the same bits either way).
     Arrays as there: float64, ``A``, ``B``, ``amplitude``, ``omega`` C-contiguous."""
     _zoh_batch(A.shape[0], threads, A, B, amplitude, omega, dt, out)
+
+
+# -- the servo's mode maps ---------------------------------------------------------------------
+
+
+@nb.njit(cache=True, inline="always")
+def _matmul6_servo_lanes(X, Y, out, lanes):
+    """``out[:, :, l] = X[:, :, l] @ Y[:, :, l]`` for matrices with the zero pattern of the
+    servo's augmented matrix (:func:`_servo_lanes`: rows 3-5 zero in columns 0-2, row 5 zero in
+    columns 3-4), which products keep: the general product's terms in its order, less those
+    that are structurally zero (90 multiplications instead of 216; skipping them changes at most
+    the sign of a zero). Structural zeros are never written."""
+    for i in range(3):
+        for j in range(3):
+            for l in range(lanes):
+                out[i, j, l] = (
+                    X[i, 0, l] * Y[0, j, l] + X[i, 1, l] * Y[1, j, l] + X[i, 2, l] * Y[2, j, l]
+                )
+        for j in range(3, 5):
+            for l in range(lanes):
+                out[i, j, l] = (
+                    X[i, 0, l] * Y[0, j, l] + X[i, 1, l] * Y[1, j, l] + X[i, 2, l] * Y[2, j, l]
+                    + X[i, 3, l] * Y[3, j, l] + X[i, 4, l] * Y[4, j, l]
+                )  # fmt: skip
+        for l in range(lanes):
+            out[i, 5, l] = (
+                X[i, 0, l] * Y[0, 5, l] + X[i, 1, l] * Y[1, 5, l] + X[i, 2, l] * Y[2, 5, l]
+                + X[i, 3, l] * Y[3, 5, l] + X[i, 4, l] * Y[4, 5, l] + X[i, 5, l] * Y[5, 5, l]
+            )  # fmt: skip
+    for i in range(3, 5):
+        for j in range(3, 5):
+            for l in range(lanes):
+                out[i, j, l] = X[i, 3, l] * Y[3, j, l] + X[i, 4, l] * Y[4, j, l]
+        for l in range(lanes):
+            out[i, 5, l] = (
+                X[i, 3, l] * Y[3, 5, l] + X[i, 4, l] * Y[4, 5, l] + X[i, 5, l] * Y[5, 5, l]
+            )
+    for l in range(lanes):
+        out[5, 5, l] = X[5, 5, l] * Y[5, 5, l]
+
+
+@nb.njit(cache=True, inline="always")
+def _copy_lanes(src, dst, lanes):
+    for i in range(6):
+        for j in range(6):
+            for l in range(lanes):
+                dst[i, j, l] = src[i, j, l]
+
+
+@nb.njit(cache=True, inline="always")
+def _servo_lanes(A, B, omega_n, zeta, h, p, out, first, lanes, mode, W, Lv, d, inv_d, squarings):
+    """``out[:, first + l, mode]`` for ``l < lanes`` (:func:`_servo_maps`): the servo-and-plant
+    matrix of ``mode`` times ``h`` (the shortest level), its exponential as :func:`_expm6`
+    computes it (general balancing, degree-12 Taylor, scaling and squaring lane by lane as
+    :func:`_zoh_lanes` does), then each longer level as the ``p``-th power of the one before by
+    :func:`_power6`'s binary powering. ``W`` ``(10, 6, 6, ZOH_LANES)`` and ``Lv`` ``(levels, 6,
+    6, ZOH_LANES)`` must start zeroed (structural zeros are never written)."""
+    c = _TAYLOR
+    M, X, X2, X3, X4, P, T, T2, base, tmp = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], \
+        W[8], W[9]  # fmt: skip
+    most = 0
+    for l in range(lanes):
+        b = first + l
+        w = omega_n[b]
+        damping = 2.0 * zeta * w
+        for i in range(3):
+            for j in range(3):
+                M[i, j, l] = A[b, i, j] * h
+            M[i, 3, l] = B[b, i, 0] * h
+        M[3, 4, l] = 1.0 * h
+        if mode == 0:  # unsaturated: delta_ddot = w^2 (v - delta) - 2 zeta w delta_dot
+            M[4, 3, l] = -(w * w) * h
+            M[4, 5, l] = (w * w) * h
+        else:  # saturated: delta_ddot = 2 zeta w (v - delta_dot)
+            M[4, 3, l] = 0.0
+            M[4, 5, l] = damping * h
+        M[4, 4, l] = -damping * h
+        _balance_general(M[:, :, l], d[:, l], inv_d[:, l])
+        k = _balanced_and_scaled(M[:, :, l], X[:, :, l], d[:, l], inv_d[:, l])
+        squarings[l] = k
+        most = max(most, k)
+    _matmul6_servo_lanes(X, X, X2, lanes)
+    _matmul6_servo_lanes(X2, X, X3, lanes)
+    _matmul6_servo_lanes(X2, X2, X4, lanes)
+    _taylor_terms_lanes(P, X, X2, X3, X4, c[9], c[10], c[11], c[12], c[8], lanes)
+    _matmul6_servo_lanes(X4, P, T, lanes)
+    _taylor_terms_lanes(P, X, X2, X3, T, c[5], c[6], c[7], 1.0, c[4], lanes)
+    _matmul6_servo_lanes(X4, P, T, lanes)
+    _taylor_terms_lanes(T, X, X2, X3, T, c[1], c[2], c[3], 1.0, c[0], lanes)
+    for s in range(most):
+        _matmul6_servo_lanes(T, T, T2, lanes)
+        for i in range(6):
+            for j in range(6):
+                for l in range(lanes):
+                    T[i, j, l] = T2[i, j, l] if s < squarings[l] else T[i, j, l]
+    Y = Lv[0]
+    for i in range(6):
+        for j in range(6):
+            for l in range(lanes):
+                Y[i, j, l] = T[i, j, l] * (d[i, l] * inv_d[j, l])
+    for level in range(1, Lv.shape[0]):  # Lv[level] = Lv[level - 1]**p, as _power6
+        R = Lv[level]
+        _copy_lanes(Lv[level - 1], base, lanes)
+        q = p
+        first_factor = True
+        while True:
+            if q & 1:
+                if first_factor:
+                    _copy_lanes(base, R, lanes)
+                    first_factor = False
+                else:
+                    _matmul6_servo_lanes(R, base, tmp, lanes)
+                    _copy_lanes(tmp, R, lanes)
+            q >>= 1
+            if q == 0:
+                break
+            _matmul6_servo_lanes(base, base, tmp, lanes)
+            _copy_lanes(tmp, base, lanes)
+    levels = Lv.shape[0]
+    for level in range(levels):  # out's level 0 is the longest
+        Y = Lv[levels - 1 - level]
+        for l in range(lanes):
+            o = out[level, first + l, mode]
+            o[0] = Y[3, 3, l]
+            o[1] = Y[3, 4, l]
+            o[2] = Y[4, 3, l]
+            o[3] = Y[4, 4, l]
+            o[4] = Y[3, 5, l]
+            o[5] = Y[4, 5, l]
+            for r in range(3):
+                o[6 + 2 * r] = Y[r, 3, l]
+                o[7 + 2 * r] = Y[r, 4, l]
+                o[12 + r] = Y[r, 5, l]
+
+
+def _servo_maps(A, B, omega_n, zeta, h, p, out):
+    """``out`` ``(levels, n, 2, 15)``: :func:`hfv_gym.integration.servo_maps`'s maps for ``A``
+    ``(n, 3, 3)``, ``B`` ``(n, 3, 1)``, ``omega_n`` ``(n,)``, ``h`` the shortest level's time,
+    ``ZOH_LANES`` episodes at a time (:func:`_servo_lanes`)."""
+    n = A.shape[0]
+    levels = out.shape[0]
+    for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
+        d = np.empty((6, ZOH_LANES))
+        inv_d = np.empty((6, ZOH_LANES))
+        squarings = np.empty(ZOH_LANES, dtype=np.int64)
+        W = np.zeros((10, 6, 6, ZOH_LANES))
+        Lv = np.zeros((levels, 6, 6, ZOH_LANES))
+        stop = min(n, (chunk + 1) * ZOH_CHUNK)
+        for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
+            lanes = min(ZOH_LANES, stop - first)
+            for mode in range(2):  # the two modes share the zero pattern: W stays valid
+                _servo_lanes(A, B, omega_n, zeta, h, p, out, first, lanes, mode, W, Lv, d,
+                             inv_d, squarings)  # fmt: skip
+
+
+_servo_batch = Batched(_servo_maps, "servo_maps", per_thread=2 * ZOH_CHUNK)
+
+
+def servo_maps_lanes(A, B, omega_n, zeta: float, h: float, p: int, out, threads: int = 1) -> None:
+    """:func:`_servo_maps` on ``threads`` threads (the same bits either way); ``A``, ``B``,
+    ``omega_n`` float64 C-contiguous, ``out`` float64 ``(levels, n, 2, 15)``."""
+    _servo_batch(A.shape[0], threads, A, B, omega_n, float(zeta), float(h), int(p), out)

@@ -95,8 +95,8 @@ def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1
     return out
 
 
-def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: int = 1
-               ) -> np.ndarray:  # fmt: skip
+def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: int = 1,
+               threads: int = 1) -> np.ndarray:  # fmt: skip
     """The exact maps of the servo's two modes over ``h``, ``h / substeps``, ...,
     ``h / substeps**(levels - 1)`` s (:mod:`hfv_gym.actuator`), for the plant ``A``
     ``(n, 3, 3)``, ``B`` ``(n, 3, 1)`` driven by the deflection; ``omega_n`` ``(n,)``.
@@ -110,33 +110,18 @@ def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: 
     then the plant's ``P`` (row-major 3 x 2) and ``p``. The plant's own and the disturbance's
     part of the step is ``Phi``'s (:func:`zoh_transition`); the exosystem does not touch the
     servo, so the parts add. Only the shortest level is an exponential; each longer one is the
-    ``substeps``-th power of the next shorter (:func:`hfv_gym.expm.expm6_powers`), the same map
-    to round-off for fewer products: a new episode's maps are most of its cost.
+    ``substeps``-th power of the next shorter, the same map to round-off for fewer products: a
+    new episode's maps are most of its cost. Computed by :func:`hfv_gym.expm.servo_maps_lanes`,
+    16 episodes side by side, on ``threads`` threads.
     """
-    from hfv_gym.expm import expm6_powers
+    from hfv_gym.expm import servo_maps_lanes
 
-    A = np.asarray(A, dtype=float)
+    A = np.require(A, np.float64, ["C"])
     n = len(A)
-    w = np.asarray(omega_n, dtype=float)
-    c = 2.0 * zeta * w
-    M = np.zeros((2, n, 6, 6))
-    M[:, :, :3, :3] = A
-    M[:, :, :3, 3] = np.asarray(B, dtype=float)[:, :, 0]
-    M[:, :, 3, 4] = 1.0
-    M[0, :, 4, 3] = -w * w
-    M[0, :, 4, 4] = -c
-    M[0, :, 4, 5] = w * w
-    M[1, :, 4, 4] = -c
-    M[1, :, 4, 5] = c
-    flat = (M * (h / substeps ** (levels - 1))).reshape(-1, 6, 6)
-    X = np.empty((levels, 2 * n, 6, 6))
-    expm6_powers(flat, int(substeps), X)
-    X = X[::-1].reshape(levels, 2, n, 6, 6).transpose(0, 2, 1, 3, 4)  # (level, n, mode, 6, 6)
+    w = np.require(np.broadcast_to(np.asarray(omega_n, dtype=float), (n,)), np.float64, ["C"])
     out = np.empty((levels, n, 2, 15))
-    out[..., 0:4] = X[..., 3:5, 3:5].reshape(levels, n, 2, 4)
-    out[..., 4:6] = X[..., 3:5, 5]
-    out[..., 6:12] = X[..., 0:3, 3:5].reshape(levels, n, 2, 6)
-    out[..., 12:15] = X[..., 0:3, 5]
+    servo_maps_lanes(A, np.require(B, np.float64, ["C"]), w, zeta, h / substeps ** (levels - 1),
+                     substeps, out, threads)  # fmt: skip
     return out
 
 

@@ -78,3 +78,45 @@ def test_expm6_of_a_matrix_does_not_depend_on_the_rest_of_the_stack():
         assert np.array_equal(together[b], alone[0])
         ref = scipy.linalg.expm(stack[b])
         assert np.abs(together[b] - ref).max() < 1e-12 * np.abs(ref).max()
+
+
+def _servo_matrix(A, B, omega_n, zeta, mode):
+    """The servo-and-plant matrix of hfv_gym.integration.servo_maps (mode 0 free, 1 saturated)."""
+    M = np.zeros((6, 6))
+    M[:3, :3], M[:3, 3], M[3, 4] = A, B[:, 0], 1.0
+    c = 2 * zeta * omega_n
+    M[4, 3], M[4, 4], M[4, 5] = (-omega_n**2, -c, omega_n**2) if mode == 0 else (0.0, -c, c)
+    return M
+
+
+def _servo_rows(X):
+    """The 15 entries of a servo map that the step reads, in the layout's order."""
+    return np.r_[X[3:5, 3:5].ravel(), X[3:5, 5], X[0:3, 3:5].ravel(), X[0:3, 5]]
+
+
+def test_servo_maps_are_the_exponential_of_each_mode_and_its_powers(numba_threads):
+    """servo_maps (ZOH_LANES episodes at a time, structural zeros skipped) equals expm6_stack on
+    the shortest level, value for value, on one thread or all; each longer level is the
+    exponential over its own time to round-off; n is not a multiple of the lanes."""
+    from hfv_gym.integration import servo_maps
+
+    p = hfv_gym.make_params()
+    rng = np.random.default_rng(2)
+    n, zeta, dt, substeps = 1000, 0.7, 0.01, 10
+    A, B = linear_model(p, rng.uniform(-p.dS_max, p.dS_max, n), p.Iy0 * rng.uniform(0.6, 1.4, n),
+                        rng.uniform(-0.02, 0.02, n))  # fmt: skip
+    omega_n = rng.uniform(15.0, 60.0, n)
+    maps = [servo_maps(A, B, omega_n, zeta, dt, substeps, 3, threads)
+            for threads in (1, numba_threads)]  # fmt: skip
+    assert maps[0].shape == (3, n, 2, 15)
+    assert maps[0].tobytes() == maps[1].tobytes()
+    for mode in (0, 1):
+        M = np.stack([_servo_matrix(A[b], B[b], omega_n[b], zeta, mode) for b in range(n)])
+        shortest = np.empty_like(M)
+        expm.expm6_stack(M * (dt / substeps**2), shortest)
+        assert np.array_equal(maps[0][2, :, mode], np.stack([_servo_rows(X) for X in shortest]))
+        for b in rng.choice(n, 20, replace=False):
+            for level, h in enumerate((dt, dt / substeps)):
+                exact = _servo_rows(scipy.linalg.expm(M[b] * h))
+                np.testing.assert_allclose(maps[0][level, b, mode], exact, rtol=1e-11,
+                                           atol=1e-13 * np.abs(exact).max())  # fmt: skip
