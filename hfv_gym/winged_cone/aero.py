@@ -15,12 +15,16 @@ from hfv_gym.winged_cone.units import CHORD
 
 #: Compiled, and inlined where the step calls them; callable from Python as they are.
 physics = nb.njit(cache=True, inline="always")
+_HALF_CHORD = 0.5 * CHORD
+DENSITY_EXPONENT = -1.0 / 24000.0  # A7's exp(h DENSITY_EXPONENT), 1/ft
+MACH_EXPONENT = -1.0 / 3.0  # A11's exp(M MACH_EXPONENT)
+_INV_K15 = 1.0 / (1.0 + 17.0 / 15.0)  # 1 / (k(15) / 0.0105), for A10's Mach scale
 
 
 @physics
 def density(h):
     """A7: ``rho = 0.00238 exp(-h / 24000)``, slug/ft^3."""
-    return 0.00238 * math.exp(h * (-1.0 / 24000.0))
+    return 0.00238 * math.exp(h * DENSITY_EXPONENT)
 
 
 @physics
@@ -38,7 +42,13 @@ def altitude_of_density(rho):
 @physics
 def lift_coefficient(alpha, M):
     """A8: ``C_L = alpha (0.493 + 1.91 / M)``."""
-    return alpha * (0.493 + 1.91 / M)
+    return lift_coefficient_of_inverse(alpha, 1.0 / M)
+
+
+@physics
+def lift_coefficient_of_inverse(alpha, inv_M):
+    """A8 with ``inv_M = 1 / M`` (the equations of motion have it without a division)."""
+    return alpha * (0.493 + 1.91 * inv_M)
 
 
 @physics
@@ -59,13 +69,32 @@ def drag_coefficient(alpha, M):
 @physics
 def moment_alpha_coefficient(alpha, M):
     """A11: ``C_M,alpha = 1e-4 (0.06 - exp(-M / 3))(-6565 alpha^2 + 6875 alpha + 1)``."""
-    return 1e-4 * (0.06 - math.exp(M * (-1.0 / 3.0))) * ((-6565.0 * alpha + 6875.0) * alpha + 1.0)
+    return moment_alpha_coefficient_of_factor(alpha, mach_factor(M))
+
+
+@physics
+def mach_factor(M):
+    """A11's ``exp(-M / 3)``."""
+    return math.exp(M * MACH_EXPONENT)
+
+
+@physics
+def moment_alpha_coefficient_of_factor(alpha, factor):
+    """A11 with its ``factor = exp(-M / 3)`` given."""
+    return 1e-4 * (0.06 - factor) * ((-6565.0 * alpha + 6875.0) * alpha + 1.0)
 
 
 @physics
 def moment_q_coefficient(alpha, q, V, M):
     """A12: ``C_M,q = (c_bar / (2 V)) q (-0.025 M + 1.37)(-6.83 alpha^2 + 0.303 alpha - 0.23)``."""
-    return (CHORD / (2.0 * V)) * q * (-0.025 * M + 1.37) * ((-6.83 * alpha + 0.303) * alpha - 0.23)
+    return moment_q_coefficient_of_inverse(alpha, q, 1.0 / V, M)
+
+
+@physics
+def moment_q_coefficient_of_inverse(alpha, q, inv_V, M):
+    """A12 with ``inv_V = 1 / V``."""
+    shape = (-6.83 * alpha + 0.303) * alpha - 0.23
+    return (_HALF_CHORD * inv_V) * q * (-0.025 * M + 1.37) * shape
 
 
 @physics
@@ -81,7 +110,13 @@ def thrust_coefficient(beta, M):
     ``0.0224 + 0.00336 beta`` (beta >= 1), continuous at beta = 1. At Mach 15 this is A10 as
     printed; below 1 it is ``1.15 k(M) beta``, the Mach form of the public implementations.
     The alpha term of A10 (``1 - 164 (alpha - alpha_e)^2``) is switched off, as in the sources."""
-    scale = (1.0 + 17.0 / M) / (1.0 + 17.0 / 15.0)
+    return thrust_coefficient_of_inverse(beta, 1.0 / M)
+
+
+@physics
+def thrust_coefficient_of_inverse(beta, inv_M):
+    """A10 (:func:`thrust_coefficient`) with ``inv_M = 1 / M``."""
+    scale = (1.0 + 17.0 * inv_M) * _INV_K15
     if beta < 1.0:
         return scale * 0.02576 * beta
     return scale * (0.0224 + 0.00336 * beta)

@@ -30,13 +30,14 @@ from hfv_gym.winged_cone.aero import (
     density,
     drag_coefficient,
     elevator_lift_coefficient,
-    lift_coefficient,
-    moment_alpha_coefficient,
+    lift_coefficient_of_inverse,
+    mach_factor,
+    moment_alpha_coefficient_of_factor,
     moment_elevator_coefficient,
-    moment_q_coefficient,
+    moment_q_coefficient_of_inverse,
     physics,
     speed_of_sound,
-    thrust_coefficient,
+    thrust_coefficient_of_inverse,
 )
 from hfv_gym.winged_cone.units import AREA, CHORD, IYY, MASS, MU, R_EARTH
 
@@ -69,20 +70,51 @@ def vehicle_rates(V, gamma, h, alpha, q, beta, delta_e, area_ratio, inertia_rati
     ``I_yy / IYY``; ``elevator_lift`` 1.0 to add the optional elevator lift (0.0: off); the
     disturbance on alpha_dot, q_dot, theta_dot (rad/s, rad/s^2, rad/s).
     """
-    r = R_EARTH + h
-    M = V / speed_of_sound(h)
-    q_bar = 0.5 * density(h) * V * V
-    C_L = lift_coefficient(alpha, M) + elevator_lift * elevator_lift_coefficient(alpha, delta_e)
-    C_D = drag_coefficient(alpha, M)
-    C_M = (moment_alpha_coefficient(alpha, M) + moment_q_coefficient(alpha, q, V, M)
-           + moment_elevator_coefficient(alpha, delta_e))  # fmt: skip
-    thrust = q_bar * AREA * thrust_coefficient(beta, M)
-    qS = q_bar * AREA * area_ratio
+    return rates_of_inverse_inertia(V, gamma, h, alpha, q, beta, delta_e, area_ratio,
+                                    _INV_IYY / inertia_ratio, elevator_lift, d_alpha, d_q,
+                                    d_theta)  # fmt: skip
+
+
+@physics
+def rates_of_inverse_inertia(V, gamma, h, alpha, q, beta, delta_e, area_ratio, inv_inertia,
+                             elevator_lift, d_alpha, d_q, d_theta):  # fmt: skip
+    """:func:`vehicle_rates` with ``inv_inertia = 1 / I_yy`` (1/(slug ft^2)) for
+    ``inertia_ratio``: constant over an episode, the compiled step divides once per step."""
+    inv_V, M, inv_M = mach_terms(V, h)
     sin_a, cos_a = _sin_cos(alpha)
     sin_g, cos_g = _sin_cos(gamma)
-    # Reciprocals once: divisions dominate the arithmetic of the step.
-    inv_r = 1.0 / r
+    return rates_of_parts(V, h, alpha, q, beta, delta_e, area_ratio, inv_inertia, elevator_lift,
+                          d_alpha, d_q, d_theta, inv_V, M, inv_M, density(h), mach_factor(M),
+                          sin_a, cos_a, sin_g, cos_g)  # fmt: skip
+
+
+@physics
+def mach_terms(V, h):
+    """``(1 / V, M, 1 / M)``: two divisions (``1 / M`` is ``a / V``)."""
+    a = speed_of_sound(h)
     inv_V = 1.0 / V
+    return inv_V, V / a, a * inv_V
+
+
+@physics
+def rates_of_parts(V, h, alpha, q, beta, delta_e, area_ratio, inv_inertia, elevator_lift,
+                   d_alpha, d_q, d_theta, inv_V, M, inv_M, rho, mach_exp, sin_a, cos_a, sin_g,
+                   cos_g):  # fmt: skip
+    """The algebra of :func:`rates_of_inverse_inertia` with its transcendental parts given:
+    :func:`mach_terms`, the density ``rho``, A11's ``mach_exp = exp(-M / 3)`` and the sines and
+    cosines of ``alpha`` and ``gamma`` (the compiled step has them cheaper than by a call at
+    three of its four Runge-Kutta stages, :func:`shifted_exp`, :func:`shifted_sin_cos`)."""
+    inv_r = 1.0 / (R_EARTH + h)
+    q_bar = 0.5 * rho * V * V
+    C_L = lift_coefficient_of_inverse(alpha, inv_M) + elevator_lift * elevator_lift_coefficient(
+        alpha, delta_e
+    )
+    C_D = drag_coefficient(alpha, M)
+    C_M = (moment_alpha_coefficient_of_factor(alpha, mach_exp)
+           + moment_q_coefficient_of_inverse(alpha, q, inv_V, M)
+           + moment_elevator_coefficient(alpha, delta_e))  # fmt: skip
+    thrust = q_bar * AREA * thrust_coefficient_of_inverse(beta, inv_M)
+    qS = q_bar * AREA * area_ratio
     gravity = MU * inv_r * inv_r
     V_dot = (thrust * cos_a - qS * C_D) * _INV_MASS - gravity * sin_g
     gamma_dot = (
@@ -91,8 +123,48 @@ def vehicle_rates(V, gamma, h, alpha, q, beta, delta_e, area_ratio, inertia_rati
     gamma_dot += d_theta - d_alpha
     h_dot = V * sin_g
     alpha_dot = q - gamma_dot + d_theta
-    q_dot = qS * CHORD * C_M * _INV_IYY / inertia_ratio + d_q
+    q_dot = qS * CHORD * C_M * inv_inertia + d_q
     return V_dot, gamma_dot, h_dot, alpha_dot, q_dot
+
+
+#: Within these offsets from a point whose value is known, :func:`shifted_exp` and
+#: :func:`shifted_sin_cos` use truncated Taylor series (error below 1e-18 relative there); a
+#: call of the library function beyond.
+SHIFT_EXP = 2.0**-7
+SHIFT_ANGLE = 2.0**-5
+
+
+@physics
+def shifted_exp(e0, x):
+    """``e0 exp(x)`` (``e0`` the exponential at the known point); ``exp(x)`` by its Taylor
+    series to ``x^6`` for ``|x| <= SHIFT_EXP``."""
+    if -SHIFT_EXP <= x <= SHIFT_EXP:
+        p = x * (1.0 / 720.0) + 1.0 / 120.0
+        p = p * x + 1.0 / 24.0
+        p = p * x + 1.0 / 6.0
+        p = p * x + 0.5
+        p = p * x + 1.0
+        return e0 * (p * x + 1.0)
+    return e0 * math.exp(x)
+
+
+@physics
+def shifted_sin_cos(x, x0, s0, c0):
+    """``(sin x, cos x)`` from ``s0, c0 = sin x0, cos x0`` by the sum formulas, ``sin d`` and
+    ``cos d`` (``d = x - x0``) by their Taylor series to ``d^7`` and ``d^8`` for
+    ``|d| <= SHIFT_ANGLE``; :func:`_sin_cos` of ``x`` beyond."""
+    d = x - x0
+    if -SHIFT_ANGLE <= d <= SHIFT_ANGLE:
+        d2 = d * d
+        sd = d2 * (-1.0 / 5040.0) + 1.0 / 120.0
+        sd = sd * d2 - 1.0 / 6.0
+        sd = d + d * d2 * sd
+        cd = d2 * (1.0 / 40320.0) - 1.0 / 720.0
+        cd = cd * d2 + 1.0 / 24.0
+        cd = cd * d2 - 0.5
+        cd = cd * d2 + 1.0
+        return s0 * cd + c0 * sd, c0 * cd - s0 * sd
+    return _sin_cos(x)
 
 
 @physics

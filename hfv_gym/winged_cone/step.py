@@ -31,8 +31,19 @@ import numpy as np
 from hfv_gym.actuator import MAX_SENSOR_DELAY
 from hfv_gym.numba_tools import compiled
 from hfv_gym.winged_cone import layouts
-from hfv_gym.winged_cone.dynamics import engine_acceleration, servo_acceleration, vehicle_rates
+from hfv_gym.winged_cone.aero import DENSITY_EXPONENT, MACH_EXPONENT, density, mach_factor
+from hfv_gym.winged_cone.dynamics import (
+    SHIFT_ANGLE,
+    _sin_cos,
+    engine_acceleration,
+    mach_terms,
+    rates_of_parts,
+    servo_acceleration,
+    shifted_exp,
+    shifted_sin_cos,
+)
 from hfv_gym.winged_cone.layouts import CONFIG, COUNTERS, EPISODE, INFO, OBS, STATE
+from hfv_gym.winged_cone.units import IYY
 
 RAD_TO_DEG = 180.0 / math.pi
 _S, _K, _E, _C, _O, _I = STATE.at, COUNTERS.at, EPISODE.at, CONFIG.at, OBS.at, INFO.at
@@ -46,6 +57,7 @@ _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 _DOMAIN_NOISE = np.uint64(0x6E6F697365)
 _TWO_M53 = 1.0 / 2.0**53
 _TWO_PI = 2.0 * np.pi
+_INV_IYY = 1.0 / IYY
 
 _inline = nb.njit(cache=True, inline="always")
 
@@ -92,17 +104,42 @@ def disturbance_phase(t, rec, disturbed):
 
 
 @_inline
+def direct_parts(V, gamma, h, alpha):
+    """The transcendental parts of eqs 20-24 (:func:`dynamics.rates_of_parts`) by library calls:
+    ``(1 / V, M, 1 / M, rho, exp(-M / 3), sin alpha, cos alpha, sin gamma, cos gamma)``."""
+    inv_V, M, inv_M = mach_terms(V, h)
+    sin_a, cos_a = _sin_cos(alpha)
+    sin_g, cos_g = _sin_cos(gamma)
+    return inv_V, M, inv_M, density(h), mach_factor(M), sin_a, cos_a, sin_g, cos_g
+
+
+@_inline
+def shifted_parts(V, gamma, h, alpha, h0, gamma0, alpha0, p0):
+    """:func:`direct_parts` at a Runge-Kutta stage from ``p0``, those of the substep's start
+    ``(h0, gamma0, alpha0)``: the exponentials and the sines are the start's shifted by the
+    stage's (small) increments (:func:`dynamics.shifted_exp`, :func:`dynamics.shifted_sin_cos`),
+    equal to the direct ones to rounding."""
+    inv_V, M, inv_M = mach_terms(V, h)
+    rho = shifted_exp(p0[3], (h - h0) * DENSITY_EXPONENT)
+    mach_exp = shifted_exp(p0[4], (M - p0[1]) * MACH_EXPONENT)
+    sin_a, cos_a = shifted_sin_cos(alpha, alpha0, p0[5], p0[6])
+    sin_g, cos_g = shifted_sin_cos(gamma, gamma0, p0[7], p0[8])
+    return inv_V, M, inv_M, rho, mach_exp, sin_a, cos_a, sin_g, cos_g
+
+
+@_inline
 def derivatives(t, s, V, gamma, h, alpha, q, beta, beta_dot, delta, delta_dot, beta_c, command,
-                rec, cfg, actuated):  # fmt: skip
+                rec, cfg, actuated, inv_inertia, p):  # fmt: skip
     """The nine state derivatives at time ``t``: eqs 20-24 with ``dS(t)``, ``d(t) = amplitude
     s`` (``s`` the disturbance's phase sine at ``t``), the engine and (``actuated``) the servo;
-    ``delta`` is the deflection from trim."""
+    ``delta`` is the deflection from trim, ``inv_inertia`` the episode's ``1 / I_yy``, ``p`` the
+    transcendental parts at the state (:func:`direct_parts`)."""
     dS = morph_area(t, rec[_E.morph_time], rec[_E.morph_amplitude], cfg[_C.morph_rate])
     area_ratio = 1.0 + dS / cfg[_C.area] if dS != 0.0 else 1.0  # the same, without a division
-    V_dot, gamma_dot, h_dot, alpha_dot, q_dot = vehicle_rates(
-        V, gamma, h, alpha, q, beta, cfg[_C.delta_trim] + delta, area_ratio,
-        rec[_E.inertia_ratio], cfg[_C.elevator_lift], rec[_E.amplitude] * s,
-        rec[_E.amplitude + 1] * s, rec[_E.amplitude + 2] * s,
+    V_dot, gamma_dot, h_dot, alpha_dot, q_dot = rates_of_parts(
+        V, h, alpha, q, beta, cfg[_C.delta_trim] + delta, area_ratio, inv_inertia,
+        cfg[_C.elevator_lift], rec[_E.amplitude] * s, rec[_E.amplitude + 1] * s,
+        rec[_E.amplitude + 2] * s, p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],
     )  # fmt: skip
     beta_ddot = engine_acceleration(beta, beta_dot, beta_c)
     if actuated:
@@ -110,6 +147,20 @@ def derivatives(t, s, V, gamma, h, alpha, q, beta, beta_dot, delta, delta_dot, b
                                         rec[_E.servo_gain], rec[_E.servo_damping])  # fmt: skip
         return V_dot, gamma_dot, h_dot, alpha_dot, q_dot, beta_dot, beta_ddot, delta_dot, delta_ddot
     return V_dot, gamma_dot, h_dot, alpha_dot, q_dot, beta_dot, beta_ddot, 0.0, 0.0
+
+
+@_inline
+def _stage(t, s, k, c, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg, actuated,
+           inv_inertia, p0):  # fmt: skip
+    """The derivatives at ``y + c k`` (a Runge-Kutta stage after the first)."""
+    V = y0 + c * k[0]
+    gamma = y1 + c * k[1]
+    h = y2 + c * k[2]
+    alpha = y3 + c * k[3]
+    p = shifted_parts(V, gamma, h, alpha, y2, y1, y3, p0)
+    return derivatives(t, s, V, gamma, h, alpha, y4 + c * k[4], y5 + c * k[5], y6 + c * k[6],
+                       y7 + c * k[7], y8 + c * k[8], beta_c, command, rec, cfg, actuated,
+                       inv_inertia, p)  # fmt: skip
 
 
 @_inline
@@ -125,27 +176,31 @@ def rk4(t, dt, n, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec, cfg,
     )
     s_end = s_t if disturbed else 0.0
     t_end = t
+    inv_inertia = _INV_IYY / rec[_E.inertia_ratio]  # one division per step, not per stage
+    # The phase sine at mid-substep from the two ends: sin(x) + sin(x + 2 d) = 2 sin(x + d)
+    # cos(d), d = w h / 2 (cos d by its series, while d is small).
+    d = rec[_E.frequency] * (0.5 * h)
+    by_ends = -SHIFT_ANGLE <= d <= SHIFT_ANGLE
+    mid_scale = 0.5 / shifted_sin_cos(d, 0.0, 0.0, 1.0)[1] if by_ends else 0.0
     for j in range(n):
         tj = t + j * h
         s_start = s_end  # the stages at t, t + h/2 (twice) and t + h share three phases
-        s_mid = disturbance_phase(tj + 0.5 * h, rec, disturbed)
         t_end = tj + h
         s_end = disturbance_phase(t_end, rec, disturbed)
+        if by_ends:
+            s_mid = (s_start + s_end) * mid_scale
+        else:
+            s_mid = disturbance_phase(tj + 0.5 * h, rec, disturbed)
+        p0 = direct_parts(y0, y1, y2, y3)
         k1 = derivatives(tj, s_start, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command, rec,
-                         cfg, actuated)  # fmt: skip
+                         cfg, actuated, inv_inertia, p0)  # fmt: skip
         a = 0.5 * h
-        k2 = derivatives(tj + a, s_mid, y0 + a * k1[0], y1 + a * k1[1], y2 + a * k1[2],
-                         y3 + a * k1[3], y4 + a * k1[4], y5 + a * k1[5], y6 + a * k1[6],
-                         y7 + a * k1[7], y8 + a * k1[8], beta_c, command, rec, cfg,
-                         actuated)  # fmt: skip
-        k3 = derivatives(tj + a, s_mid, y0 + a * k2[0], y1 + a * k2[1], y2 + a * k2[2],
-                         y3 + a * k2[3], y4 + a * k2[4], y5 + a * k2[5], y6 + a * k2[6],
-                         y7 + a * k2[7], y8 + a * k2[8], beta_c, command, rec, cfg,
-                         actuated)  # fmt: skip
-        k4 = derivatives(tj + h, s_end, y0 + h * k3[0], y1 + h * k3[1], y2 + h * k3[2],
-                         y3 + h * k3[3], y4 + h * k3[4], y5 + h * k3[5], y6 + h * k3[6],
-                         y7 + h * k3[7], y8 + h * k3[8], beta_c, command, rec, cfg,
-                         actuated)  # fmt: skip
+        k2 = _stage(tj + a, s_mid, k1, a, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command,
+                    rec, cfg, actuated, inv_inertia, p0)  # fmt: skip
+        k3 = _stage(tj + a, s_mid, k2, a, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command,
+                    rec, cfg, actuated, inv_inertia, p0)  # fmt: skip
+        k4 = _stage(tj + h, s_end, k3, h, y0, y1, y2, y3, y4, y5, y6, y7, y8, beta_c, command,
+                    rec, cfg, actuated, inv_inertia, p0)  # fmt: skip
         b = h / 6.0
         y0 += b * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
         y1 += b * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
