@@ -361,7 +361,8 @@ def zoh_maps(A, B, amplitude, omega, dt: float, out, threads: int = 1) -> None:
 # -- the servo's mode maps ---------------------------------------------------------------------
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)  # called, not inlined: it is used nine times, and compiling
+# nine inlined copies took minutes
 def _matmul6_servo_lanes(X, Y, out, lanes):
     """``out[:, :, l] = X[:, :, l] @ Y[:, :, l]`` for matrices with the zero pattern of the
     servo's augmented matrix (:func:`_servo_lanes`: rows 3-5 zero in columns 0-2, row 5 zero in
@@ -397,7 +398,7 @@ def _matmul6_servo_lanes(X, Y, out, lanes):
         out[5, 5, l] = X[5, 5, l] * Y[5, 5, l]
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _copy_lanes(src, dst, lanes):
     for i in range(6):
         for j in range(6):

@@ -85,7 +85,8 @@ def _servo_matrix(A, B, omega_n, zeta, mode):
     M = np.zeros((6, 6))
     M[:3, :3], M[:3, 3], M[3, 4] = A, B[:, 0], 1.0
     c = 2 * zeta * omega_n
-    M[4, 3], M[4, 4], M[4, 5] = (-omega_n**2, -c, omega_n**2) if mode == 0 else (0.0, -c, c)
+    w2 = omega_n * omega_n  # as the kernel forms it (omega_n**2 may differ in the last bit)
+    M[4, 3], M[4, 4], M[4, 5] = (-w2, -c, w2) if mode == 0 else (0.0, -c, c)
     return M
 
 
