@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -276,10 +277,12 @@ def test_an_agent_of_hfv_v0_runs_on_v0_and_a_mismatch_is_refused_by_name():
     from agents.evaluate import evaluate
     from benchmarks.policies import observation_version, runs_on
 
-    agent = load_agent("td3")  # shipped on HFV-v0 (17 entries)
-    assert agent.observation_version == 0 and observation_version("td3") == 0
-    assert runs_on("td3", SCENARIOS["pitch-hybrid"])
-    assert not runs_on("td3", SCENARIOS["pitch-actuated"])
+    # An agent as HFV-v0 shipped it (17 entries): td3 as trained at 7550e45, kept as test data.
+    folder = str(Path(__file__).parent / "data" / "hfv_v0" / "td3")
+    agent = load_agent(folder)
+    assert agent.observation_version == 0 and observation_version(folder) == 0
+    assert runs_on(folder, SCENARIOS["pitch-hybrid"])
+    assert not runs_on(folder, SCENARIOS["pitch-actuated"])
     assert runs_on("lqr-integral", SCENARIOS["pitch-actuated"])
     v1 = HFVVectorEnv(num_envs=2, scenario="pitch-hybrid")
     obs, _ = v1.reset(seed=0)
