@@ -360,7 +360,10 @@ def cmd_cost(args) -> int:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1, got {bad[0]}")
     if args.rounds < 1:
         raise ValueError(f"--rounds must be >= 1, got {args.rounds}")
-    records = cost_figures(args.num_envs, args.threads, args.rounds)
+    from hfv_gym.scenarios import get_scenario
+
+    get_scenario(args.scenario)  # an unknown name is refused before anything runs
+    records = cost_figures(args.num_envs, args.threads, args.rounds, scenario=args.scenario)
     print(format_table(records))
     if args.json:
         payload = {"commit": commit(), "command": " ".join(["hfv-bench"] + sys.argv[1:]),
@@ -437,6 +440,8 @@ def parser() -> argparse.ArgumentParser:
     cost.add_argument("--threads", type=int, nargs="+", default=[1, 2],
                       help="thread counts to measure (default 1 2)")  # fmt: skip
     cost.add_argument("--rounds", type=int, default=5, help="best of this many rounds")
+    cost.add_argument("--scenario", default="paper-hybrid",
+                      help="the scenario stepped (default paper-hybrid, as hfv-bench perf)")  # fmt: skip
     cost.add_argument("--json", help="also write the records to this JSON file")
     cost.set_defaults(func=cmd_cost)
     rep = sub.add_parser("report", help="re-render report.md and figures from a results folder")

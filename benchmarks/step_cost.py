@@ -2,7 +2,8 @@
 
 ``hfv-bench perf`` says how fast the vector environment is; this says why, in nanoseconds per
 environment and step, each part beside CartPole-v1's whole step at the same N (``ratio`` is the
-part's share of it), random actions on ``paper-hybrid`` as in ``perf``:
+part's share of it), random actions on ``paper-hybrid`` as in ``perf`` (or another scenario:
+``--scenario pitch-actuated`` splits the step with the servo and the delay):
 
 - how often episodes end (random actions crash the plant), against CartPole's rate;
 - the whole step, split into the compiled pass, starting episodes (building prefetched episodes,
@@ -197,15 +198,17 @@ def _cartpole(n: int, steps: int) -> tuple[float, float]:
     return spent / steps / n * 1e9, ended / steps / n * 1000.0
 
 
-def cost_figures(ns=(1024, 8192), threads=(1, 2), rounds: int = 5, steps: int = 300) -> list:
-    """The records of the module docstring for every ``N`` in ``ns`` and thread count."""
+def cost_figures(ns=(1024, 8192), threads=(1, 2), rounds: int = 5, steps: int = 300,
+                 scenario: str = SCENARIO) -> list:  # fmt: skip
+    """The records of the module docstring for every ``N`` in ``ns`` and thread count, on
+    ``scenario``."""
     warnings.filterwarnings("ignore", module="gymnasium")
     records = []
     for n in ns:
         rng = np.random.default_rng(0)
         actions = rng.uniform(-1, 1, (steps, n, 1)).astype(np.float32)
         for t in threads:
-            venv = HFVVectorEnv(num_envs=n, scenario=SCENARIO, num_threads=t)
+            venv = HFVVectorEnv(num_envs=n, scenario=scenario, num_threads=t)
             variants = _compile_variants(t)
             best: dict[str, float] = {}
             cartpole = np.inf
@@ -221,7 +224,7 @@ def cost_figures(ns=(1024, 8192), threads=(1, 2), rounds: int = 5, steps: int = 
                     best[name] = min(best.get(name, np.inf), ns_)
                 cartpole_ns, cartpole_episodes = _cartpole(n, steps)
                 cartpole = min(cartpole, cartpole_ns)
-            setup = f"N = {n}, {t} thread{'s' if t > 1 else ''} ({SCENARIO})"
+            setup = f"N = {n}, {t} thread{'s' if t > 1 else ''} ({scenario})"
             records.append(perf_record(
                 f"{EPISODES}, {setup}", "per 1000 env-steps", episodes,
                 f"CartPole-v1 native vector env, random actions, N = {n}", cartpole_episodes,

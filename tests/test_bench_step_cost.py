@@ -45,3 +45,11 @@ def test_cost_command_writes_json_and_rejects_bad_counts(tmp_path, capsys):
     assert payload["commit"] and len(payload["records"]) == 10
     assert main(["cost", "--num-envs", "0"]) == 2
     assert "--num-envs must be >= 1, got 0" in capsys.readouterr().err
+
+
+def test_cost_splits_another_scenario_and_refuses_an_unknown_one(capsys):
+    records = step_cost.cost_figures(ns=(16,), threads=(1,), rounds=1, steps=20,
+                                     scenario="pitch-actuated")  # fmt: skip
+    assert all("(pitch-actuated)" in r["figure"] for r in records)
+    assert main(["cost", "--num-envs", "8", "--scenario", "nope"]) == 2
+    assert "unknown scenario 'nope'" in capsys.readouterr().err
