@@ -5,12 +5,17 @@ Not a test module (no ``test_`` prefix); the tests import it from their own dire
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import yaml
 from conftest import stabilising_action
 
 from agents.config import TrainConfig
 from agents.hyperparams import ZOO_DIR
+
+#: An agent as HFV-v0 shipped it (17 entries): td3 as trained at 7550e45, kept as test data.
+HFV_V0_AGENT = str(Path(__file__).parent / "data" / "hfv_v0" / "td3")
 
 
 class IntegralStandIn:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -273,12 +272,13 @@ def test_the_morph_under_the_servo_ends_in_the_post_morph_maps():
 
 
 def test_an_agent_of_hfv_v0_runs_on_v0_and_a_mismatch_is_refused_by_name():
+    from agents_support import HFV_V0_AGENT
+
     from agents import load_agent
     from agents.evaluate import evaluate
     from benchmarks.policies import observation_version, runs_on
 
-    # An agent as HFV-v0 shipped it (17 entries): td3 as trained at 7550e45, kept as test data.
-    folder = str(Path(__file__).parent / "data" / "hfv_v0" / "td3")
+    folder = HFV_V0_AGENT
     agent = load_agent(folder)
     assert agent.observation_version == 0 and observation_version(folder) == 0
     assert runs_on(folder, SCENARIOS["pitch-hybrid"])

@@ -35,7 +35,8 @@ def test_every_shipped_agent_matches_its_manifest():
 
 def test_an_intact_copy_loads_and_acts(tmp_path):
     folder = _copy("ppo_train_s0", tmp_path)
-    action, _ = load_agent(folder).predict(np.zeros((2, 17), np.float32))
+    width = len(json.loads((folder / "metadata.json").read_text())["observation_labels"])
+    action, _ = load_agent(folder).predict(np.zeros((2, width), np.float32))
     assert action.shape == (2, 1)
 
 

@@ -107,9 +107,11 @@ def test_runs_on_keeps_hfv_v0_agents_off_the_group_and_nonlinear_only_policies_o
     table2 = quick.get("pitch-hybrid")
     for name in ("lqr-integral", "ppo_actuated_s0"):  # classical, and an HFV-v1 agent
         assert all(runs_on(name, r.scenario, r.plant) for r in (wc, twin, table2))
-    assert runs_on("td3", table2.scenario)  # HFV-v0: the winged cone has v1's observation only
-    assert not runs_on("td3", wc.scenario, wc.plant)
-    assert not runs_on("td3", twin.scenario, twin.plant)  # nor its twin: both sides or none
+    from agents_support import HFV_V0_AGENT
+
+    assert runs_on(HFV_V0_AGENT, table2.scenario)  # the winged cone has v1's observation only
+    assert not runs_on(HFV_V0_AGENT, wc.scenario, wc.plant)
+    assert not runs_on(HFV_V0_AGENT, twin.scenario, twin.plant)  # nor its twin: both or none
     monkeypatch.setattr(baselines, "NONLINEAR_ONLY", ("pid-cascade",), raising=False)
     assert runs_on("pid-cascade", wc.scenario, wc.plant)
     assert runs_on("pid-cascade", twin.scenario, twin.plant)
