@@ -34,7 +34,7 @@ def test_finite_observations_pass():
 
 
 def test_a_shipped_agent_refuses_nan_before_torch_sees_it():
-    obs = np.zeros((2, 17), np.float32)
+    obs = np.zeros((2, 18), np.float32)  # HFV-v1's observation, as ppo_train_s0 sees it
     obs[0, 2] = np.nan
     with pytest.raises(ValueError, match=r"ppo_train_s0: observation entry \[0, 2\] \(theta\)"):
         agents.load_agent("ppo_train_s0").predict(obs)

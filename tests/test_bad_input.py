@@ -95,7 +95,7 @@ def _agent_predict(obs):
     return load_agent("ppo_train_s0").predict(obs)
 
 
-nan_obs = np.zeros(17, dtype=np.float32)
+nan_obs = np.zeros(18, dtype=np.float32)  # HFV-v1's observation, as the shipped agents see it
 nan_obs[8] = np.nan
 
 CASES = [
