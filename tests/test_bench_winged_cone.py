@@ -118,7 +118,7 @@ def test_runs_on_keeps_hfv_v0_agents_off_the_group_and_nonlinear_only_policies_o
     assert not runs_on("pid-cascade", table2.scenario)
     ran = {c.scenario.name for u in make_units(quick, ["pid-cascade"]) for c in u.cells}
     assert ran and all(k.startswith(("wc/", "wc-linear/")) for k in ran)
-    assert not {c.scenario.name for u in make_units(quick, ["td3"]) for c in u.cells
+    assert not {c.scenario.name for u in make_units(quick, [HFV_V0_AGENT]) for c in u.cells
                 if c.scenario.name.startswith("wc")}  # fmt: skip
     plants = {(c.scenario.name, c.plant) for u in make_units(quick, ["lqr-integral"])
               for c in u.cells}  # fmt: skip
