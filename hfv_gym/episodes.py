@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from hfv_gym.core import EnvConfig, episode_map, initial_plant_states
-from hfv_gym.expm import power6_stack
 from hfv_gym.integration import MORPH_SETTLED, servo_maps, zoh_transition
 from hfv_gym.layouts import EPISODE, EPISODE_HOT, EPISODE_HOT_SERVO
 from hfv_gym.plant import linear_model
@@ -93,15 +92,10 @@ class EpisodeTable:
         A, B = linear_model(config.params, dS, draws.inertia, draws.d_mu)
         amplitude, omega = draws.disturbance_amplitude, draws.disturbance_frequency
         zoh_transition(A, B, amplitude, omega, config.dt, phi, threads)
-        fine = zoh_transition(A, B, amplitude, omega, config.dt / SERVO_SUBSTEPS**2,
-                              threads=threads)  # fmt: skip
-        augmented = np.zeros((n, 6, 6))
-        augmented[:, :5] = fine
-        augmented[:, 5, 5] = 1.0
-        sub = np.empty_like(augmented)
-        power6_stack(augmented, SERVO_SUBSTEPS, sub)
-        for suffix, plant in (("_sub", sub), ("_fine", augmented)):
-            E[EPISODE.slice("phi" + suffix)].reshape(5, 6, n).transpose(2, 0, 1)[:] = plant[:, :5]
+        pieces = zoh_transition(A, B, amplitude, omega, config.dt / SERVO_SUBSTEPS,
+                                threads=threads, substeps=SERVO_SUBSTEPS, levels=2)  # fmt: skip
+        for suffix, plant in zip(("_sub", "_fine"), pieces):
+            E[EPISODE.slice("phi" + suffix)].reshape(5, 6, n).transpose(2, 0, 1)[:] = plant
         maps = servo_maps(A, B, draws.actuator_frequency, servo.damping, config.dt,
                           SERVO_SUBSTEPS, 3, threads)  # fmt: skip
         for level, suffix in enumerate(("", "_sub", "_fine")):

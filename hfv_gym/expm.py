@@ -200,44 +200,6 @@ def expm6_stack(Ms, out):
         _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d, inv_d)
 
 
-@nb.njit(cache=True, inline="always")
-def _power6(Y, p, out, base, tmp):
-    """``out = Y**p`` (``p >= 1``) for one 6x6 ``Y`` by binary powering (four products for
-    ``p = 10``); ``base`` and ``tmp`` are work arrays, ``out`` must not be ``Y``."""
-    for i in range(6):
-        for j in range(6):
-            base[i, j] = Y[i, j]
-    first = True
-    while True:
-        if p & 1:
-            if first:
-                for i in range(6):
-                    for j in range(6):
-                        out[i, j] = base[i, j]
-                first = False
-            else:
-                _matmul6(out, base, tmp, False)
-                for i in range(6):
-                    for j in range(6):
-                        out[i, j] = tmp[i, j]
-        p >>= 1
-        if p == 0:
-            return
-        _matmul6(base, base, tmp, False)
-        for i in range(6):
-            for j in range(6):
-                base[i, j] = tmp[i, j]
-
-
-@nb.njit(cache=True)
-def power6_stack(Xs, p, out):
-    """``out[b] = Xs[b]**p`` for a stack of 6x6 matrices (:func:`_power6`)."""
-    base = np.empty((6, 6))
-    tmp = np.empty((6, 6))
-    for b in range(Xs.shape[0]):
-        _power6(Xs[b], p, out[b], base, tmp)
-
-
 #: Maps per iteration of the parallel loop (numba hoists the work arrays: one set per thread).
 ZOH_CHUNK = 64
 #: Maps computed side by side: the work arrays are ``(6, 6, ZOH_LANES)``, so every entry of a
@@ -245,130 +207,15 @@ ZOH_CHUNK = 64
 ZOH_LANES = 16
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)  # called, not inlined: it is used many times, and compiling inlined
+# copies took minutes
 def _matmul6_lanes(X, Y, out, lanes):
-    """``out[:, :, l] = X[:, :, l] @ Y[:, :, l]`` for ``l < lanes``: :func:`_matmul6`'s
-    structured product (same terms, same order), lane by lane."""
-    for i in range(3):
-        for j in range(3):
-            for l in range(lanes):
-                out[i, j, l] = (
-                    X[i, 0, l] * Y[0, j, l] + X[i, 1, l] * Y[1, j, l] + X[i, 2, l] * Y[2, j, l]
-                )
-        for j in range(3, 5):
-            for l in range(lanes):
-                out[i, j, l] = (
-                    X[i, 0, l] * Y[0, j, l] + X[i, 1, l] * Y[1, j, l] + X[i, 2, l] * Y[2, j, l]
-                    + X[i, 3, l] * Y[3, j, l] + X[i, 4, l] * Y[4, j, l]
-                )  # fmt: skip
-        for l in range(lanes):
-            out[i, 5, l] = (
-                X[i, 0, l] * Y[0, 5, l] + X[i, 1, l] * Y[1, 5, l] + X[i, 2, l] * Y[2, 5, l]
-                + X[i, 5, l] * Y[5, 5, l]
-            )  # fmt: skip
-    for i in range(3, 5):
-        for j in range(3, 5):
-            for l in range(lanes):
-                out[i, j, l] = X[i, 3, l] * Y[3, j, l] + X[i, 4, l] * Y[4, j, l]
-    for l in range(lanes):
-        out[5, 5, l] = X[5, 5, l] * Y[5, 5, l]
-
-
-@nb.njit(cache=True, inline="always")
-def _taylor_terms_lanes(out, X, X2, X3, Y, a, b, c, w, diagonal, lanes):
-    """``out = a X + b X2 + c X3 + w Y + diagonal I`` lane by lane, summed in that order (``w``
-    = 1 leaves ``Y`` exact; ``out`` may be ``Y``): one Paterson-Stockmeyer step of
-    :func:`_expm6`."""
-    for i in range(6):
-        for j in range(6):
-            for l in range(lanes):
-                out[i, j, l] = a * X[i, j, l] + b * X2[i, j, l] + c * X3[i, j, l] + w * Y[i, j, l]
-        for l in range(lanes):
-            out[i, i, l] += diagonal
-
-
-@nb.njit(cache=True, inline="always")
-def _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squarings):
-    """``out[first + l] = zoh_transition(...)[first + l]`` for ``l < lanes``: :func:`_expm6` on
-    the augmented matrix times ``dt``, lane-wise. Each lane is balanced, scaled and squared as
-    :func:`_expm6` does it alone (a lane that needs fewer squarings than another keeps its
-    value), with the same operations in the same order: the same bits. ``W`` ``(8, 6, 6,
-    ZOH_LANES)`` holds M, X, X2, X3, X4, P, T and a squaring's product; structural zeros are
-    never written, so ``W`` must start zeroed."""
-    c = _TAYLOR
-    M, X, X2, X3, X4, P, T, T2 = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7]
-    most = 0
-    for l in range(lanes):  # the augmented matrix, its balancing and scaling, lane by lane
-        b = first + l
-        for i in range(3):
-            for j in range(3):
-                M[i, j, l] = A[b, i, j] * dt
-            M[i, 3, l] = amplitude[b, i] * dt
-            M[i, 5, l] = B[b, i, 0] * dt
-        M[3, 4, l] = omega[b] * dt
-        M[4, 3, l] = -omega[b] * dt
-        _balance_structured(M[:, :, l], d[:, l])
-        k = _balanced_and_scaled(M[:, :, l], X[:, :, l], d[:, l], inv_d[:, l])
-        squarings[l] = k
-        most = max(most, k)
-    # Degree-12 Taylor by Paterson-Stockmeyer, as in _expm6, every lane at once.
-    _matmul6_lanes(X, X, X2, lanes)
-    _matmul6_lanes(X2, X, X3, lanes)
-    _matmul6_lanes(X2, X2, X4, lanes)
-    _taylor_terms_lanes(P, X, X2, X3, X4, c[9], c[10], c[11], c[12], c[8], lanes)
-    _matmul6_lanes(X4, P, T, lanes)
-    _taylor_terms_lanes(P, X, X2, X3, T, c[5], c[6], c[7], 1.0, c[4], lanes)
-    _matmul6_lanes(X4, P, T, lanes)
-    _taylor_terms_lanes(T, X, X2, X3, T, c[1], c[2], c[3], 1.0, c[0], lanes)
-    for s in range(most):
-        _matmul6_lanes(T, T, T2, lanes)
-        for i in range(6):
-            for j in range(6):
-                for l in range(lanes):
-                    T[i, j, l] = T2[i, j, l] if s < squarings[l] else T[i, j, l]
-    for l in range(lanes):
-        for i in range(5):
-            for j in range(6):
-                out[first + l, i, j] = T[i, j, l] * (d[i, l] * inv_d[j, l])
-
-
-def _zoh_maps(A, B, amplitude, omega, dt, out):
-    """``out[b] = zoh_transition(...)[b]`` (``(n, 5, 6)``, any strides) from ``A`` ``(n, 3, 3)``,
-    ``B`` ``(n, 3, 1)``, ``amplitude`` ``(n, 3)``, ``omega`` ``(n,)``: the augmented matrix of
-    :func:`hfv_gym.integration.augmented_matrix` times ``dt`` and its exponential
-    (:func:`_zoh_lanes`), written straight into ``out`` (rows of the episode table)."""
-    n = A.shape[0]
-    for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
-        W = np.zeros((8, 6, 6, ZOH_LANES))
-        d = np.empty((6, ZOH_LANES))
-        inv_d = np.empty((6, ZOH_LANES))
-        squarings = np.empty(ZOH_LANES, dtype=np.int64)
-        stop = min(n, (chunk + 1) * ZOH_CHUNK)
-        for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
-            lanes = min(ZOH_LANES, stop - first)
-            _zoh_lanes(A, B, amplitude, omega, dt, out, first, lanes, W, d, inv_d, squarings)
-
-
-_zoh_batch = Batched(_zoh_maps, "zoh_maps", per_thread=2 * ZOH_CHUNK)
-
-
-def zoh_maps(A, B, amplitude, omega, dt: float, out, threads: int = 1) -> None:
-    """:func:`_zoh_maps` on ``threads`` threads (one unless asked; the same bits either way).
-    Arrays as there: float64, ``A``, ``B``, ``amplitude``, ``omega`` C-contiguous."""
-    _zoh_batch(A.shape[0], threads, A, B, amplitude, omega, dt, out)
-
-
-# -- the servo's mode maps ---------------------------------------------------------------------
-
-
-@nb.njit(cache=True)  # called, not inlined: it is used nine times, and compiling
-# nine inlined copies took minutes
-def _matmul6_servo_lanes(X, Y, out, lanes):
-    """``out[:, :, l] = X[:, :, l] @ Y[:, :, l]`` for matrices with the zero pattern of the
-    servo's augmented matrix (:func:`_servo_lanes`: rows 3-5 zero in columns 0-2, row 5 zero in
-    columns 3-4), which products keep: the general product's terms in its order, less those
-    that are structurally zero (90 multiplications instead of 216; skipping them changes at most
-    the sign of a zero). Structural zeros are never written."""
+    """``out[:, :, l] = X[:, :, l] @ Y[:, :, l]`` for ``l < lanes``, for matrices whose rows 3-5
+    are zero in columns 0-2 and row 5 in columns 3-4 (the servo's augmented matrix; the plant's
+    of :mod:`hfv_gym.integration` has these zeros and more), which products keep: the general
+    product's terms in its order, less those that are structurally zero (90 multiplications
+    instead of 216; skipping them changes at most the sign of a zero). Structural zeros are
+    never written."""
     for i in range(3):
         for j in range(3):
             for l in range(lanes):
@@ -407,57 +254,65 @@ def _copy_lanes(src, dst, lanes):
 
 
 @nb.njit(cache=True, inline="always")
-def _servo_lanes(A, B, omega_n, zeta, h, p, out, first, lanes, mode, W, Lv, d, inv_d, squarings):
-    """``out[:, first + l, mode]`` for ``l < lanes`` (:func:`_servo_maps`): the servo-and-plant
-    matrix of ``mode`` times ``h`` (the shortest level), its exponential as :func:`_expm6`
-    computes it (general balancing, degree-12 Taylor, scaling and squaring lane by lane as
-    :func:`_zoh_lanes` does), then each longer level as the ``p``-th power of the one before by
-    :func:`_power6`'s binary powering. ``W`` ``(10, 6, 6, ZOH_LANES)`` and ``Lv`` ``(levels, 6,
-    6, ZOH_LANES)`` must start zeroed (structural zeros are never written)."""
+def _taylor_terms_lanes(out, X, X2, X3, Y, a, b, c, w, diagonal, lanes):
+    """``out = a X + b X2 + c X3 + w Y + diagonal I`` lane by lane, summed in that order (``w``
+    = 1 leaves ``Y`` exact; ``out`` may be ``Y``): one Paterson-Stockmeyer step of
+    :func:`_expm6`."""
+    for i in range(6):
+        for j in range(6):
+            for l in range(lanes):
+                out[i, j, l] = a * X[i, j, l] + b * X2[i, j, l] + c * X3[i, j, l] + w * Y[i, j, l]
+        for l in range(lanes):
+            out[i, i, l] += diagonal
+
+
+@nb.njit(cache=True, inline="always")
+def _exponential_lanes(M, W, d, inv_d, squarings, lanes, general, Y):
+    """``Y[:, :, l] = expm(M[:, :, l])`` for ``l < lanes``: :func:`_expm6` lane by lane, with the
+    same operations in the same order (the same bits). Each lane is balanced (``general``: the
+    Parlett-Reinsch sweeps, else the plant's structured balancing), scaled and squared as
+    :func:`_expm6` does it alone (a lane that needs fewer squarings than another keeps its
+    value); the Taylor polynomial is summed for every lane at once. ``W`` ``(8, 6, 6,
+    ZOH_LANES)`` holds X, X2, X3, X4, P, T and a squaring's product (``W[7]`` is spare); its
+    structural zeros are never written, so it must start zeroed."""
     c = _TAYLOR
-    M, X, X2, X3, X4, P, T, T2, base, tmp = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], \
-        W[8], W[9]  # fmt: skip
+    X, X2, X3, X4, P, T, T2 = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
     most = 0
     for l in range(lanes):
-        b = first + l
-        w = omega_n[b]
-        damping = 2.0 * zeta * w
-        for i in range(3):
-            for j in range(3):
-                M[i, j, l] = A[b, i, j] * h
-            M[i, 3, l] = B[b, i, 0] * h
-        M[3, 4, l] = 1.0 * h
-        if mode == 0:  # unsaturated: delta_ddot = w^2 (v - delta) - 2 zeta w delta_dot
-            M[4, 3, l] = -(w * w) * h
-            M[4, 5, l] = (w * w) * h
-        else:  # saturated: delta_ddot = 2 zeta w (v - delta_dot)
-            M[4, 3, l] = 0.0
-            M[4, 5, l] = damping * h
-        M[4, 4, l] = -damping * h
-        _balance_general(M[:, :, l], d[:, l], inv_d[:, l])
+        if general:
+            _balance_general(M[:, :, l], d[:, l], inv_d[:, l])
+        else:
+            _balance_structured(M[:, :, l], d[:, l])
         k = _balanced_and_scaled(M[:, :, l], X[:, :, l], d[:, l], inv_d[:, l])
         squarings[l] = k
         most = max(most, k)
-    _matmul6_servo_lanes(X, X, X2, lanes)
-    _matmul6_servo_lanes(X2, X, X3, lanes)
-    _matmul6_servo_lanes(X2, X2, X4, lanes)
+    # Degree-12 Taylor by Paterson-Stockmeyer, as in _expm6, every lane at once.
+    _matmul6_lanes(X, X, X2, lanes)
+    _matmul6_lanes(X2, X, X3, lanes)
+    _matmul6_lanes(X2, X2, X4, lanes)
     _taylor_terms_lanes(P, X, X2, X3, X4, c[9], c[10], c[11], c[12], c[8], lanes)
-    _matmul6_servo_lanes(X4, P, T, lanes)
+    _matmul6_lanes(X4, P, T, lanes)
     _taylor_terms_lanes(P, X, X2, X3, T, c[5], c[6], c[7], 1.0, c[4], lanes)
-    _matmul6_servo_lanes(X4, P, T, lanes)
+    _matmul6_lanes(X4, P, T, lanes)
     _taylor_terms_lanes(T, X, X2, X3, T, c[1], c[2], c[3], 1.0, c[0], lanes)
     for s in range(most):
-        _matmul6_servo_lanes(T, T, T2, lanes)
+        _matmul6_lanes(T, T, T2, lanes)
         for i in range(6):
             for j in range(6):
                 for l in range(lanes):
                     T[i, j, l] = T2[i, j, l] if s < squarings[l] else T[i, j, l]
-    Y = Lv[0]
     for i in range(6):
         for j in range(6):
             for l in range(lanes):
                 Y[i, j, l] = T[i, j, l] * (d[i, l] * inv_d[j, l])
-    for level in range(1, Lv.shape[0]):  # Lv[level] = Lv[level - 1]**p, as _power6
+
+
+@nb.njit(cache=True, inline="always")
+def _powers_lanes(Lv, p, base, tmp, lanes):
+    """``Lv[level] = Lv[level - 1]**p`` (``p >= 1``) for every level after the first, lane by
+    lane, by binary powering (four products for ``p = 10``); ``base`` and ``tmp`` are work
+    arrays."""
+    for level in range(1, Lv.shape[0]):
         R = Lv[level]
         _copy_lanes(Lv[level - 1], base, lanes)
         q = p
@@ -468,48 +323,120 @@ def _servo_lanes(A, B, omega_n, zeta, h, p, out, first, lanes, mode, W, Lv, d, i
                     _copy_lanes(base, R, lanes)
                     first_factor = False
                 else:
-                    _matmul6_servo_lanes(R, base, tmp, lanes)
+                    _matmul6_lanes(R, base, tmp, lanes)
                     _copy_lanes(tmp, R, lanes)
             q >>= 1
             if q == 0:
                 break
-            _matmul6_servo_lanes(base, base, tmp, lanes)
+            _matmul6_lanes(base, base, tmp, lanes)
             _copy_lanes(tmp, base, lanes)
-    levels = Lv.shape[0]
-    for level in range(levels):  # out's level 0 is the longest
-        Y = Lv[levels - 1 - level]
-        for l in range(lanes):
-            o = out[level, first + l, mode]
-            o[0] = Y[3, 3, l]
-            o[1] = Y[3, 4, l]
-            o[2] = Y[4, 3, l]
-            o[3] = Y[4, 4, l]
-            o[4] = Y[3, 5, l]
-            o[5] = Y[4, 5, l]
-            for r in range(3):
-                o[6 + 2 * r] = Y[r, 3, l]
-                o[7 + 2 * r] = Y[r, 4, l]
-                o[12 + r] = Y[r, 5, l]
+
+
+def _zoh_maps(A, B, amplitude, omega, h, p, out):
+    """``out[level, b]`` (``(levels, n, 5, 6)``, any strides): ``zoh_transition(...)[b]`` over
+    ``h p**(levels - 1 - level)`` s (level 0 the longest) from ``A`` ``(n, 3, 3)``, ``B`` ``(n, 3,
+    1)``, ``amplitude`` ``(n, 3)``, ``omega`` ``(n,)``: the augmented matrix of
+    :func:`hfv_gym.integration.augmented_matrix` times ``h``, its exponential
+    (:func:`_exponential_lanes`) and each longer level as the ``p``-th power of the next
+    shorter (:func:`_powers_lanes`), ``ZOH_LANES`` episodes at a time, written straight into
+    ``out`` (rows of the episode table)."""
+    n = A.shape[0]
+    levels = out.shape[0]
+    for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
+        M = np.zeros((6, 6, ZOH_LANES))
+        W = np.zeros((8, 6, 6, ZOH_LANES))
+        Lv = np.zeros((levels, 6, 6, ZOH_LANES))
+        d = np.empty((6, ZOH_LANES))
+        inv_d = np.empty((6, ZOH_LANES))
+        squarings = np.empty(ZOH_LANES, dtype=np.int64)
+        stop = min(n, (chunk + 1) * ZOH_CHUNK)
+        for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
+            lanes = min(ZOH_LANES, stop - first)
+            for l in range(lanes):
+                b = first + l
+                for i in range(3):
+                    for j in range(3):
+                        M[i, j, l] = A[b, i, j] * h
+                    M[i, 3, l] = amplitude[b, i] * h
+                    M[i, 5, l] = B[b, i, 0] * h
+                M[3, 4, l] = omega[b] * h
+                M[4, 3, l] = -omega[b] * h
+            _exponential_lanes(M, W, d, inv_d, squarings, lanes, False, Lv[0])
+            _powers_lanes(Lv, p, W[6], W[7], lanes)
+            for level in range(levels):  # out's level 0 is the longest
+                Y = Lv[levels - 1 - level]
+                for l in range(lanes):
+                    for i in range(5):
+                        for j in range(6):
+                            out[level, first + l, i, j] = Y[i, j, l]
+
+
+_zoh_batch = Batched(_zoh_maps, "zoh_maps", per_thread=2 * ZOH_CHUNK)
+
+
+def zoh_maps(A, B, amplitude, omega, h: float, out, threads: int = 1, p: int = 1) -> None:
+    """:func:`_zoh_maps` on ``threads`` threads (one unless asked; the same bits either way).
+    Arrays as there: float64, ``A``, ``B``, ``amplitude``, ``omega`` C-contiguous; ``out``
+    ``(n, 5, 6)`` (one level, over ``h``) or ``(levels, n, 5, 6)``."""
+    levels = out if out.ndim == 4 else out[None]
+    _zoh_batch(A.shape[0], threads, A, B, amplitude, omega, float(h), int(p), levels)
+
+
+# -- the servo's mode maps ---------------------------------------------------------------------
 
 
 def _servo_maps(A, B, omega_n, zeta, h, p, out):
     """``out`` ``(levels, n, 2, 15)``: :func:`hfv_gym.integration.servo_maps`'s maps for ``A``
-    ``(n, 3, 3)``, ``B`` ``(n, 3, 1)``, ``omega_n`` ``(n,)``, ``h`` the shortest level's time,
-    ``ZOH_LANES`` episodes at a time (:func:`_servo_lanes`)."""
+    ``(n, 3, 3)``, ``B`` ``(n, 3, 1)``, ``omega_n`` ``(n,)``, ``h`` the shortest level's time:
+    per mode, the servo-and-plant matrix times ``h``, its exponential as :func:`_expm6`
+    computes it (general balancing; :func:`_exponential_lanes`) and each longer level as the
+    ``p``-th power of the next shorter (:func:`_powers_lanes`), ``ZOH_LANES`` episodes at a
+    time."""
     n = A.shape[0]
     levels = out.shape[0]
     for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
         d = np.empty((6, ZOH_LANES))
         inv_d = np.empty((6, ZOH_LANES))
         squarings = np.empty(ZOH_LANES, dtype=np.int64)
-        W = np.zeros((10, 6, 6, ZOH_LANES))
+        M = np.zeros((6, 6, ZOH_LANES))
+        W = np.zeros((8, 6, 6, ZOH_LANES))
         Lv = np.zeros((levels, 6, 6, ZOH_LANES))
         stop = min(n, (chunk + 1) * ZOH_CHUNK)
         for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
             lanes = min(ZOH_LANES, stop - first)
             for mode in range(2):  # the two modes share the zero pattern: W stays valid
-                _servo_lanes(A, B, omega_n, zeta, h, p, out, first, lanes, mode, W, Lv, d,
-                             inv_d, squarings)  # fmt: skip
+                for l in range(lanes):
+                    b = first + l
+                    w = omega_n[b]
+                    damping = 2.0 * zeta * w
+                    for i in range(3):
+                        for j in range(3):
+                            M[i, j, l] = A[b, i, j] * h
+                        M[i, 3, l] = B[b, i, 0] * h
+                    M[3, 4, l] = 1.0 * h
+                    if mode == 0:  # unsaturated: delta_ddot = w^2 (v - delta) - 2 zeta w delta_dot
+                        M[4, 3, l] = -(w * w) * h
+                        M[4, 5, l] = (w * w) * h
+                    else:  # saturated: delta_ddot = 2 zeta w (v - delta_dot)
+                        M[4, 3, l] = 0.0
+                        M[4, 5, l] = damping * h
+                    M[4, 4, l] = -damping * h
+                _exponential_lanes(M, W, d, inv_d, squarings, lanes, True, Lv[0])
+                _powers_lanes(Lv, p, W[6], W[7], lanes)
+                for level in range(levels):  # out's level 0 is the longest
+                    Y = Lv[levels - 1 - level]
+                    for l in range(lanes):
+                        o = out[level, first + l, mode]
+                        o[0] = Y[3, 3, l]
+                        o[1] = Y[3, 4, l]
+                        o[2] = Y[4, 3, l]
+                        o[3] = Y[4, 4, l]
+                        o[4] = Y[3, 5, l]
+                        o[5] = Y[4, 5, l]
+                        for r in range(3):
+                            o[6 + 2 * r] = Y[r, 3, l]
+                            o[7 + 2 * r] = Y[r, 4, l]
+                            o[12 + r] = Y[r, 5, l]
 
 
 _servo_batch = Batched(_servo_maps, "servo_maps", per_thread=2 * ZOH_CHUNK)

@@ -67,13 +67,17 @@ def expm_batched(M: np.ndarray) -> np.ndarray:
     return E.reshape(M.shape)
 
 
-def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1) -> np.ndarray:
+def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1,
+                   substeps: int = 1, levels: int = 1) -> np.ndarray:  # fmt: skip
     """Exact one-step maps ``Phi`` (``(n, 5, 6)``, or ``(5, 6)`` for one plant) for constant
     ``A`` ``(n, 3, 3)``, ``B`` ``(n, 3, 1)``, disturbance ``amplitude`` ``(n, 3)`` and frequency
     ``omega`` ``(n,)`` over ``dt`` s: the top rows of ``expm(M dt)`` of the module docstring.
 
     ``out``: an ``(n, 5, 6)`` float64 array (or view, such as rows of a table) to write the maps
-    into. The batch goes through :func:`hfv_gym.expm.zoh_maps` on ``threads`` threads.
+    into. The batch goes through :func:`hfv_gym.expm.zoh_maps` on ``threads`` threads. With
+    ``levels > 1`` the maps over ``dt``, ``dt / substeps``, ..., ``dt / substeps**(levels - 1)``
+    (``(levels, n, 5, 6)``, ``dt`` first): only the shortest is an exponential, each longer one
+    the ``substeps``-th power of the next shorter, as :func:`servo_maps` builds its levels.
     """
     from hfv_gym.expm import zoh_maps
 
@@ -82,16 +86,18 @@ def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1
                               np.asarray(amplitude, dtype=float).reshape(1, -1),
                               np.atleast_1d(omega), dt)[0]  # fmt: skip
     n = len(A)
-    if out is not None and (out.shape != (n, N_Z, 6) or out.dtype != np.float64):
-        raise ValueError(f"out must be float64 of shape {(n, N_Z, 6)}, got {out.dtype} {out.shape}")
+    shape = (n, N_Z, 6) if levels == 1 else (levels, n, N_Z, 6)
+    if out is not None and (out.shape != shape or out.dtype != np.float64):
+        raise ValueError(f"out must be float64 of shape {shape}, got {out.dtype} {out.shape}")
     if out is None:
-        out = np.empty((n, N_Z, 6))
+        out = np.empty(shape)
 
     def batch(x, shape):  # float64, C-ordered, writable (one compiled signature); copied if not
         return np.require(np.broadcast_to(x, shape), np.float64, ["C", "W"])
 
     zoh_maps(batch(A, (n, 3, 3)), batch(B, (n, 3, 1)), batch(amplitude, (n, 3)),
-             batch(omega, (n,)), float(dt), out, threads)  # fmt: skip
+             batch(omega, (n,)), dt / substeps ** (levels - 1), out, threads,
+             substeps)  # fmt: skip
     return out
 
 
