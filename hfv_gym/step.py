@@ -212,12 +212,11 @@ def _servo_mode(delta, rate, command, R, g):
     """The servo's mode at ``(delta, rate)`` for ``command``: ``(saturated, v)``, ``v`` the
     mode's input: ``command`` unsaturated, ``+-R`` where the rate command ``g (command -
     delta)`` exceeds the rate limit."""
+    # Selects, not branches: random actions put s on either side of +-R unpredictably.
     s = g * (command - delta)
-    if s > R:
-        return True, R
-    if s < -R:
-        return True, -R
-    return False, command
+    v = R if s > R else command
+    v = -R if s < -R else v
+    return abs(s) > R, v
 
 
 @_inline
@@ -244,10 +243,8 @@ def _servo_piece(i, src, col, free, sat, phi, z0, z1, z2, z3, z4, delta, rate, c
         S[_S.z + 3, i] = src[phi + 21, col] * z3 + src[phi + 22, col] * z4
         S[_S.z + 4, i] = src[phi + 27, col] * z3 + src[phi + 28, col] * z4
     s1 = g * (command - d1)
-    if saturated:
-        held = s1 * v >= R * R
-    else:
-        held = abs(s1) <= R and abs(r1) <= R
+    held_free = (abs(s1) <= R) & (abs(r1) <= R)
+    held = (s1 * v >= R * R) if saturated else held_free
     return d1, r1, held
 
 
