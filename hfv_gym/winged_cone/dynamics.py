@@ -50,10 +50,29 @@ _INV_MASS = 1.0 / MASS
 _INV_IYY = 1.0 / IYY
 
 
+#: Within this angle of zero, :func:`_sin_cos` sums the Taylor series (to ``x^11`` and ``x^12``:
+#: the first term left out is below 1e-17 of the result there). The flight-path angle always
+#: is, the angle of attack mostly (68 % of the steps of random actions on ``pitch-hybrid``).
+SERIES_ANGLE = 0.25
+
+
 @physics
 def _sin_cos(x):
-    """``(sin x, cos x)``; within 1 rad the cosine is ``sqrt(1 - sin^2 x)`` (exact to rounding
-    there, and a square root costs a fraction of a second transcendental call)."""
+    """``(sin x, cos x)``: by their series within ``SERIES_ANGLE`` (a third of a library call's
+    time); else the library's sine, and within 1 rad the cosine as ``sqrt(1 - sin^2 x)`` (exact
+    to rounding there, and a square root costs a fraction of a second call)."""
+    if -SERIES_ANGLE <= x <= SERIES_ANGLE:
+        x2 = x * x
+        s = x2 * (-1.0 / 39916800.0) + 1.0 / 362880.0
+        s = s * x2 - 1.0 / 5040.0
+        s = s * x2 + 1.0 / 120.0
+        s = s * x2 - 1.0 / 6.0
+        c = x2 * (1.0 / 479001600.0) - 1.0 / 3628800.0
+        c = c * x2 + 1.0 / 40320.0
+        c = c * x2 - 1.0 / 720.0
+        c = c * x2 + 1.0 / 24.0
+        c = c * x2 - 0.5
+        return x + x * x2 * s, c * x2 + 1.0
     s = math.sin(x)
     if -1.0 < x < 1.0:
         return s, math.sqrt(1.0 - s * s)
