@@ -80,11 +80,14 @@ def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1
     the ``substeps``-th power of the next shorter, as :func:`servo_maps` builds its levels.
     """
     from hfv_gym.expm import zoh_maps
+    from hfv_gym.vector_base import positive_int
 
+    substeps, levels = positive_int("substeps", substeps), positive_int("levels", levels)
     if np.ndim(A) == 2:
-        return zoh_transition(np.asarray(A)[None], np.asarray(B)[None],
+        maps = zoh_transition(np.asarray(A)[None], np.asarray(B)[None],
                               np.asarray(amplitude, dtype=float).reshape(1, -1),
-                              np.atleast_1d(omega), dt)[0]  # fmt: skip
+                              np.atleast_1d(omega), dt, substeps=substeps, levels=levels)
+        return maps[0] if levels == 1 else maps[:, 0]
     n = len(A)
     shape = (n, N_Z, 6) if levels == 1 else (levels, n, N_Z, 6)
     if out is not None and (out.shape != shape or out.dtype != np.float64):
@@ -121,7 +124,9 @@ def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: 
     16 episodes side by side, on ``threads`` threads.
     """
     from hfv_gym.expm import servo_maps_lanes
+    from hfv_gym.vector_base import positive_int
 
+    substeps, levels = positive_int("substeps", substeps), positive_int("levels", levels)
     A = np.require(A, np.float64, ["C"])
     n = len(A)
     w = np.require(np.broadcast_to(np.asarray(omega_n, dtype=float), (n,)), np.float64, ["C"])

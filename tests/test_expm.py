@@ -62,6 +62,35 @@ def test_zoh_maps_are_the_exponential_of_the_augmented_matrix_written_in_place(n
     assert np.array_equal(one, np.repeat(expected[:1, :5], 3, axis=0))
 
 
+def test_zoh_levels_are_the_shortest_map_and_its_powers(numba_threads):
+    """zoh_transition with levels: the shortest level is the plain map over its time, bit for
+    bit; each longer one is the exponential over its own time to round-off; one plant gives the
+    levels of one plant; a count below one is refused by name."""
+    p = hfv_gym.make_params()
+    rng = np.random.default_rng(3)
+    n, dt, substeps = 300, 0.01, 10
+    A, B = linear_model(p, rng.uniform(-p.dS_max, p.dS_max, n), p.Iy0 * rng.uniform(0.6, 1.4, n),
+                        rng.uniform(-0.02, 0.02, n))  # fmt: skip
+    amplitude, omega = rng.uniform(-0.15, 0.15, (n, 3)), rng.uniform(0.5, 3, n)
+    for threads in (1, numba_threads):
+        levels = zoh_transition(A, B, amplitude, omega, dt, threads=threads, substeps=substeps,
+                                levels=3)  # fmt: skip
+        assert levels.shape == (3, n, 5, 6)
+        shortest = zoh_transition(A, B, amplitude, omega, dt / substeps**2, threads=threads)
+        assert np.array_equal(levels[2], shortest)
+    for b in rng.choice(n, 10, replace=False):
+        M = augmented_matrix(A[b], B[b], amplitude[b], omega[b])
+        for level, h in enumerate((dt, dt / substeps)):
+            exact = scipy.linalg.expm(M * h)[:5]
+            np.testing.assert_allclose(levels[level, b], exact, rtol=1e-11,
+                                       atol=1e-13 * np.abs(exact).max())  # fmt: skip
+    one = zoh_transition(A[0], B[0], amplitude[0], omega[0], dt, substeps=substeps, levels=3)
+    assert np.array_equal(one, levels[:, 0])
+    for name in ("substeps", "levels"):
+        with pytest.raises(ValueError, match=rf"{name} must be an integer >= 1, got 0"):
+            zoh_transition(A, B, amplitude, omega, dt, **{name: 0})
+
+
 def test_expm6_of_a_matrix_does_not_depend_on_the_rest_of_the_stack():
     """A structured matrix after a general one in the same stack: the products skip the
     structural zeros, so the work arrays must not carry the general matrix's entries over."""
