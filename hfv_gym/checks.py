@@ -26,3 +26,11 @@ def positive_number(name: str, value) -> float:
     if not value > 0:
         raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     return value
+
+
+def positive_int(name: str, value) -> int:
+    """``value`` as an int >= 1 (Python or numpy integers; not bool); ValueError naming ``name``
+    and the value otherwise."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)

@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from hfv_gym.checks import positive_int
 from hfv_gym.params import VehicleParams
 from hfv_gym.plant import linear_model
 from hfv_gym.scenarios import morph_area
@@ -80,7 +81,6 @@ def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1
     the ``substeps``-th power of the next shorter, as :func:`servo_maps` builds its levels.
     """
     from hfv_gym.expm import zoh_maps
-    from hfv_gym.vector_base import positive_int
 
     substeps, levels = positive_int("substeps", substeps), positive_int("levels", levels)
     if np.ndim(A) == 2:
@@ -124,7 +124,6 @@ def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: 
     16 episodes side by side, on ``threads`` threads.
     """
     from hfv_gym.expm import servo_maps_lanes
-    from hfv_gym.vector_base import positive_int
 
     substeps, levels = positive_int("substeps", substeps), positive_int("levels", levels)
     A = np.require(A, np.float64, ["C"])

@@ -60,12 +60,6 @@ def action_vector(actions, n: int) -> np.ndarray:
     return a.reshape(n)
 
 
-def positive_int(name: str, value) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
 def validate_autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
     """Accept the enum, its value ("SameStep") or its name in any case ("same_step")."""
     if isinstance(mode, AutoresetMode):

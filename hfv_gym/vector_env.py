@@ -21,6 +21,7 @@ from gymnasium.vector.utils import batch_space
 
 from hfv_gym import step as kernel
 from hfv_gym.actuator import Actuator
+from hfv_gym.checks import positive_int
 from hfv_gym.core import DesignModel, design_model, make_config
 from hfv_gym.episodes import SERVO_SUBSTEPS, EpisodeTable, hot_rows
 from hfv_gym.integration import MORPH_SETTLED, morph_step
@@ -43,7 +44,6 @@ from hfv_gym.vector_base import (
     action_vector,
     episodes_to_build,
     info_rows,
-    positive_int,
     validate_autoreset_mode,
 )
 

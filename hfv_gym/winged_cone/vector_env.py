@@ -22,6 +22,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from hfv_gym.actuator import Actuator
+from hfv_gym.checks import positive_int
 from hfv_gym.core import DesignModel, EnvConfig, design_model, make_config
 from hfv_gym.numba_tools import use_threads
 from hfv_gym.observation import OBS_BOUND, RAD_TO_DEG
@@ -34,7 +35,6 @@ from hfv_gym.vector_base import (
     action_vector,
     episodes_to_build,
     info_rows,
-    positive_int,
     validate_autoreset_mode,
 )
 from hfv_gym.winged_cone import step as kernel
