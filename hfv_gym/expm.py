@@ -14,6 +14,8 @@ import math
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba.extending import intrinsic
 
 from hfv_gym.numba_tools import Batched
 
@@ -57,10 +59,46 @@ def _matmul6(X, Y, out, structured):
     out[5, 5] = X[5, 5] * Y[5, 5]
 
 
+@intrinsic
+def _float_bits(typingctx, x):
+    """The IEEE-754 bits of a float64 as an int64 (a bit cast, no conversion)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return nb.int64(nb.float64), codegen
+
+
+@intrinsic
+def _bits_float(typingctx, b):
+    """The float64 whose IEEE-754 bits are the int64 ``b``."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return nb.float64(nb.int64), codegen
+
+
+# The balancing and the scaling take about 40 exponents and powers of two per matrix; from the
+# bits they cost a cycle, where math.frexp and math.ldexp are library calls of 8-13 ns, which
+# made the balancing most of a small exponential's time.
+
+
 @nb.njit(cache=True, inline="always")
 def _pow2_exponent(x):
-    """``e`` with ``2**(e-1) <= x < 2**e`` for ``x > 0`` (``math.frexp``, no logarithm)."""
+    """``e`` with ``2**(e-1) <= |x| < 2**e`` (``math.frexp(x)[1]``, read from the bits of a
+    normal ``x``; the library for zero, subnormals, infinities and NaN)."""
+    biased = (_float_bits(x) >> 52) & 0x7FF
+    if 0 < biased < 0x7FF:
+        return biased - 1022
     return math.frexp(x)[1]
+
+
+@nb.njit(cache=True, inline="always")
+def _times_pow2(x, k):
+    """``math.ldexp(x, k)``: the product by the power of two built from its bits, correctly
+    rounded as ldexp is (the library where ``2**k`` is not a normal number)."""
+    if -1022 <= k <= 1023:
+        return x * _bits_float((k + 1023) << 52)
+    return math.ldexp(x, k)
 
 
 @nb.njit(cache=True, inline="always")
@@ -74,9 +112,11 @@ def _has_augmented_structure(M):
 
 @nb.njit(cache=True, inline="always")
 def _expm_scratch():
-    """Work arrays of :func:`_expm6`: X, X2, X3, X4, P, T (6x6), the balancing d and 1 / d."""
+    """Work arrays of :func:`_expm6`: X, X2, X3, X4, P, T (6x6), the balancing d and 1 / d,
+    and the one-lane work space of the balancing and the scaling."""
     return (np.zeros((6, 6)), np.zeros((6, 6)), np.zeros((6, 6)), np.zeros((6, 6)),
-            np.zeros((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6))  # fmt: skip
+            np.zeros((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6), np.empty((3, 1)),
+            np.empty(1, dtype=np.int64))  # fmt: skip
 
 
 @nb.njit(cache=True, inline="always")
@@ -88,83 +128,108 @@ def _balance_structured(M, d):
         d[i] = 1.0
     col = abs(M[0, 5]) + abs(M[1, 5]) + abs(M[2, 5])
     if col > _LONE_NORM:
-        d[5] = math.ldexp(1.0, -_pow2_exponent(col / _LONE_NORM))
+        d[5] = _times_pow2(1.0, -_pow2_exponent(col / _LONE_NORM))
     r = abs(M[1, 0]) + abs(M[1, 3]) + abs(M[1, 4]) + abs(M[1, 5]) * d[5]
     col = abs(M[0, 1])
     if r > 0.0 and col > 0.0:
-        d[1] = d[2] = math.ldexp(1.0, _pow2_exponent(r / col) // 2)
+        d[1] = d[2] = _times_pow2(1.0, _pow2_exponent(r / col) // 2)
 
 
 @nb.njit(cache=True, inline="always")
-def _balance_general(M, d, inv_d):
-    """``d``: two sweeps of the Parlett-Reinsch iteration in powers of two; a row or column
-    whose partner is zero is shrunk alone. ``inv_d`` holds ``1 / d`` as it goes: ``d`` holds
-    powers of two, so multiplying by it divides exactly, without 144 divisions."""
+def _balancing_step(r, col):
+    """The Parlett-Reinsch exponent for a row of off-diagonal sum ``r`` and a column of sum
+    ``col``; a row or column whose partner is zero is shrunk alone; 0 leaves it."""
+    if r > 0.0 and col > 0.0:
+        return _pow2_exponent(r / col) // 2
+    if col > _LONE_NORM:
+        return -_pow2_exponent(col / _LONE_NORM)
+    if r > _LONE_NORM:
+        return _pow2_exponent(r / _LONE_NORM)
+    return 0
+
+
+@nb.njit(cache=True, inline="always")
+def _balance_general_lanes(M, d, inv_d, acc, lanes):
+    """``d[:, l]``: two sweeps of the Parlett-Reinsch iteration in powers of two for ``M[:, :,
+    l]``, ``l < lanes``. ``inv_d`` holds ``1 / d`` as it goes: ``d`` holds powers of two, so
+    multiplying by it divides exactly, without 144 divisions. The sums run over the lanes in the
+    innermost loop, which the compiler vectorizes; ``acc`` ``(3, lanes)`` is work space."""
+    r, col = acc[0], acc[1]
     for i in range(6):
-        d[i] = 1.0
-        inv_d[i] = 1.0
+        for l in range(lanes):
+            d[i, l] = 1.0
+            inv_d[i, l] = 1.0
     for _sweep in range(2):
         for i in range(6):
-            r = 0.0
-            col = 0.0
+            for l in range(lanes):
+                r[l] = 0.0
+                col[l] = 0.0
             for j in range(6):
                 if j != i:
-                    r += abs(M[i, j]) * d[j]
-                    col += abs(M[j, i]) * inv_d[j]
-            r *= inv_d[i]
-            col *= d[i]
-            if r > 0.0 and col > 0.0:
-                k = _pow2_exponent(r / col) // 2
-            elif col > _LONE_NORM:
-                k = -_pow2_exponent(col / _LONE_NORM)
-            elif r > _LONE_NORM:
-                k = _pow2_exponent(r / _LONE_NORM)
-            else:
-                continue
-            d[i] = math.ldexp(d[i], k)
-            inv_d[i] = math.ldexp(inv_d[i], -k)
+                    for l in range(lanes):
+                        r[l] += abs(M[i, j, l]) * d[j, l]
+                        col[l] += abs(M[j, i, l]) * inv_d[j, l]
+            for l in range(lanes):
+                k = _balancing_step(r[l] * inv_d[i, l], col[l] * d[i, l])
+                d[i, l] = _times_pow2(d[i, l], k)
+                inv_d[i, l] = _times_pow2(inv_d[i, l], -k)
 
 
 @nb.njit(cache=True, inline="always")
-def _balanced_and_scaled(M, X, d, inv_d):
-    """``X = 2**-s D^-1 M D`` with ``D = diag(d)`` and the least ``s >= 0`` that brings its 1-norm
-    to <= 1/4; returns ``s`` (the squarings), leaves ``1 / d`` in ``inv_d``."""
+def _balanced_and_scaled_lanes(M, X, d, inv_d, squarings, acc, lanes):
+    """``X[:, :, l] = 2**-s D^-1 M[:, :, l] D`` with ``D = diag(d[:, l])`` and the least ``s >=
+    0`` that brings its 1-norm to <= 1/4, in ``squarings[l]``; returns the largest ``s``, leaves
+    ``1 / d`` in ``inv_d``. ``acc`` ``(3, lanes)`` is work space."""
+    norm, column, scale = acc[0], acc[1], acc[2]
     # d holds powers of two: d[j] / d[i] == d[j] * (1 / d[i]) exactly, without 72 divisions.
     for i in range(6):
-        inv_d[i] = 1.0 / d[i]
-    norm = 0.0
+        for l in range(lanes):
+            inv_d[i, l] = 1.0 / d[i, l]
+    for l in range(lanes):
+        norm[l] = 0.0
     for j in range(6):
-        s = 0.0
+        for l in range(lanes):
+            column[l] = 0.0
         for i in range(6):
-            X[i, j] = M[i, j] * (d[j] * inv_d[i])
-            s += abs(X[i, j])
-        norm = max(norm, s)
-    squarings = 0
-    if norm > 0.25:
-        squarings = _pow2_exponent(norm / 0.25)
+            for l in range(lanes):
+                X[i, j, l] = M[i, j, l] * (d[j, l] * inv_d[i, l])
+                column[l] += abs(X[i, j, l])
+        for l in range(lanes):
+            norm[l] = max(norm[l], column[l])
+    most = 0
+    for l in range(lanes):
+        s = _pow2_exponent(norm[l] / 0.25) if norm[l] > 0.25 else 0
+        squarings[l] = s
+        scale[l] = _times_pow2(1.0, -s)  # a power of two: the product is ldexp's, bit for bit
+        most = max(most, s)
+    if most > 0:
         for i in range(6):
             for j in range(6):
-                X[i, j] = math.ldexp(X[i, j], -squarings)
-    return squarings
+                for l in range(lanes):
+                    X[i, j, l] *= scale[l]
+    return most
 
 
 @nb.njit(cache=True, inline="always")
-def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
+def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d, acc, squarings):
     """``out[:rows] = expm(M)[:rows]`` for one 6x6 ``M``: the algorithm of
     :func:`hfv_gym.integration.expm_batched` (degree-12 Taylor, Paterson-Stockmeyer, scaling to
     a 1-norm <= 1/4, squaring), with two additions. ``M`` is first balanced by a diagonal
     similarity ``D^-1 M D`` of powers of two (exact in floating point), which for the plant's
     maps brings the 1-norm from ~4 (the elevator column) to ~0.2 and so saves about four
     squarings; and a matrix with the augmented matrix's zero pattern is multiplied without its
-    structural zeros. Both depend on ``M`` alone. The other arguments are work arrays.
+    structural zeros. Both depend on ``M`` alone. The other arguments are work arrays; the
+    balancing and the scaling are those of the lanes of :func:`_exponential_lanes`, one lane.
     """
     c = _TAYLOR
     structured = _has_augmented_structure(M)
     if structured:
         _balance_structured(M, d)
     else:
-        _balance_general(M, d, inv_d)
-    squarings = _balanced_and_scaled(M, X, d, inv_d)
+        _balance_general_lanes(M.reshape((6, 6, 1)), d.reshape((6, 1)), inv_d.reshape((6, 1)),
+                               acc, 1)  # fmt: skip
+    _balanced_and_scaled_lanes(M.reshape((6, 6, 1)), X.reshape((6, 6, 1)), d.reshape((6, 1)),
+                               inv_d.reshape((6, 1)), squarings, acc, 1)  # fmt: skip
     _matmul6(X, X, X2, structured)
     _matmul6(X2, X, X3, structured)
     _matmul6(X2, X2, X4, structured)
@@ -182,7 +247,7 @@ def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
         for j in range(6):
             T[i, j] = c[1] * X[i, j] + c[2] * X2[i, j] + c[3] * X3[i, j] + T[i, j]
         T[i, i] += c[0]
-    for _ in range(squarings):
+    for _ in range(squarings[0]):
         _matmul6(T, T, P, structured)
         for i in range(6):
             for j in range(6):
@@ -195,9 +260,9 @@ def _expm6(M, out, rows, X, X2, X3, X4, P, T, d, inv_d):
 @nb.njit(cache=True)
 def expm6_stack(Ms, out):
     """``out[b] = expm(Ms[b])`` for a stack of 6x6 matrices ``(n_b, 6, 6)`` (:func:`_expm6`)."""
-    X, X2, X3, X4, P, T, d, inv_d = _expm_scratch()
+    X, X2, X3, X4, P, T, d, inv_d, acc, squarings = _expm_scratch()
     for b in range(Ms.shape[0]):
-        _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d, inv_d)
+        _expm6(Ms[b], out[b], 6, X, X2, X3, X4, P, T, d, inv_d, acc, squarings)
 
 
 #: Maps per iteration of the parallel loop (numba hoists the work arrays: one set per thread).
@@ -267,7 +332,7 @@ def _taylor_terms_lanes(out, X, X2, X3, Y, a, b, c, w, diagonal, lanes):
 
 
 @nb.njit(cache=True, inline="always")
-def _exponential_lanes(M, W, d, inv_d, squarings, lanes, general, Y):
+def _exponential_lanes(M, W, d, inv_d, squarings, acc, lanes, general, Y):
     """``Y[:, :, l] = expm(M[:, :, l])`` for ``l < lanes``: :func:`_expm6` lane by lane, with the
     same operations in the same order (the same bits). Each lane is balanced (``general``: the
     Parlett-Reinsch sweeps, else the plant's structured balancing), scaled and squared as
@@ -277,15 +342,12 @@ def _exponential_lanes(M, W, d, inv_d, squarings, lanes, general, Y):
     structural zeros are never written, so it must start zeroed."""
     c = _TAYLOR
     X, X2, X3, X4, P, T, T2 = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
-    most = 0
-    for l in range(lanes):
-        if general:
-            _balance_general(M[:, :, l], d[:, l], inv_d[:, l])
-        else:
+    if general:
+        _balance_general_lanes(M, d, inv_d, acc, lanes)
+    else:
+        for l in range(lanes):
             _balance_structured(M[:, :, l], d[:, l])
-        k = _balanced_and_scaled(M[:, :, l], X[:, :, l], d[:, l], inv_d[:, l])
-        squarings[l] = k
-        most = max(most, k)
+    most = _balanced_and_scaled_lanes(M, X, d, inv_d, squarings, acc, lanes)
     # Degree-12 Taylor by Paterson-Stockmeyer, as in _expm6, every lane at once.
     _matmul6_lanes(X, X, X2, lanes)
     _matmul6_lanes(X2, X, X3, lanes)
@@ -349,6 +411,7 @@ def _zoh_maps(A, B, amplitude, omega, h, p, out):
         d = np.empty((6, ZOH_LANES))
         inv_d = np.empty((6, ZOH_LANES))
         squarings = np.empty(ZOH_LANES, dtype=np.int64)
+        acc = np.empty((3, ZOH_LANES))
         stop = min(n, (chunk + 1) * ZOH_CHUNK)
         for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
             lanes = min(ZOH_LANES, stop - first)
@@ -361,7 +424,7 @@ def _zoh_maps(A, B, amplitude, omega, h, p, out):
                     M[i, 5, l] = B[b, i, 0] * h
                 M[3, 4, l] = omega[b] * h
                 M[4, 3, l] = -omega[b] * h
-            _exponential_lanes(M, W, d, inv_d, squarings, lanes, False, Lv[0])
+            _exponential_lanes(M, W, d, inv_d, squarings, acc, lanes, False, Lv[0])
             _powers_lanes(Lv, p, W[6], W[7], lanes)
             for level in range(levels):  # out's level 0 is the longest
                 Y = Lv[levels - 1 - level]
@@ -398,6 +461,7 @@ def _servo_maps(A, B, omega_n, zeta, h, p, out):
         d = np.empty((6, ZOH_LANES))
         inv_d = np.empty((6, ZOH_LANES))
         squarings = np.empty(ZOH_LANES, dtype=np.int64)
+        acc = np.empty((3, ZOH_LANES))
         M = np.zeros((6, 6, ZOH_LANES))
         W = np.zeros((8, 6, 6, ZOH_LANES))
         Lv = np.zeros((levels, 6, 6, ZOH_LANES))
@@ -421,7 +485,7 @@ def _servo_maps(A, B, omega_n, zeta, h, p, out):
                         M[4, 3, l] = 0.0
                         M[4, 5, l] = damping * h
                     M[4, 4, l] = -damping * h
-                _exponential_lanes(M, W, d, inv_d, squarings, lanes, True, Lv[0])
+                _exponential_lanes(M, W, d, inv_d, squarings, acc, lanes, True, Lv[0])
                 _powers_lanes(Lv, p, W[6], W[7], lanes)
                 for level in range(levels):  # out's level 0 is the longest
                     Y = Lv[levels - 1 - level]

@@ -1,5 +1,8 @@
 """The compiled matrix exponential and one-step maps (hfv_gym.expm) against scipy."""
 
+import math
+
+import numba
 import numpy as np
 import pytest
 import scipy.linalg
@@ -150,3 +153,28 @@ def test_servo_maps_are_the_exponential_of_each_mode_and_its_powers(numba_thread
                 exact = _servo_rows(scipy.linalg.expm(M[b] * h))
                 np.testing.assert_allclose(maps[0][level, b, mode], exact, rtol=1e-11,
                                            atol=1e-13 * np.abs(exact).max())  # fmt: skip
+
+
+def test_powers_of_two_from_the_bits_are_the_library_s():
+    @numba.njit
+    def exponents(xs, ks):
+        e = np.empty(xs.size, dtype=np.int64)
+        products = np.empty((xs.size, ks.size))
+        for i in range(xs.size):
+            e[i] = expm._pow2_exponent(xs[i])
+            for j in range(ks.size):
+                products[i, j] = expm._times_pow2(xs[i], ks[j])
+        return e, products
+
+    tiny = np.nextafter(0.0, 1.0)
+    xs = np.array([1.0, 0.75, -3.0, 2.0**-1022, 2.0**-1030, tiny, 1e308, 0.0, -0.0, np.inf, -np.inf,
+                   np.nan, 0.1, 7.3e-200])  # fmt: skip
+    ks = np.array([0, 1, -1, 52, -60, 1023, -1022, 1024, -1074, -1080, 2000, -2000])
+    e, products = exponents(xs, ks)
+    finite = np.isfinite(xs)
+    assert list(e[finite]) == [math.frexp(x)[1] for x in xs[finite]]
+    with np.errstate(over="ignore", under="ignore"):
+        expected = np.ldexp(xs[:, None], ks[None, :])  # C's ldexp, as numba's math.ldexp
+    same = (products == expected) | (np.isnan(products) & np.isnan(expected))
+    assert same.all()
+    assert (np.signbit(products) == np.signbit(expected)).all()
