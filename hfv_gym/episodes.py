@@ -7,6 +7,8 @@ column, whatever the number of fields; the compiled step (:mod:`hfv_gym.step`) r
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hfv_gym.core import EnvConfig, episode_map, initial_plant_states
@@ -22,6 +24,33 @@ SERVO_SUBSTEPS = 10
 #: The rows that depend on the area change dS: recomputed once the morph has settled.
 MAP_FIELDS = ("phi", "servo_free", "servo_saturated", "phi_sub", "servo_free_sub",
               "servo_saturated_sub", "phi_fine", "servo_free_fine", "servo_saturated_fine")
+#: The servo's maps per level (a step, a piece, a finer piece), each the two modes' fields.
+SERVO_LEVELS = (("servo_free", "servo_saturated"), ("servo_free_sub", "servo_saturated_sub"),
+                ("servo_free_fine", "servo_saturated_fine"))
+#: The plant's maps over a piece and a finer piece.
+PLANT_PIECES = (("phi_sub",), ("phi_fine",))
+
+
+def level_view(E: np.ndarray, levels: tuple[tuple[str, ...], ...], shape: tuple[int, ...]):
+    """The rows of ``levels`` (per level, adjacent fields of :data:`EPISODE`) of columns ``E``
+    (C-ordered ``(F, n)``) as one ``(len(levels), n, *shape)`` view, so that a compiled map
+    writes its levels straight into the table. The levels must be equally spaced."""
+    blocks = []
+    for fields in levels:
+        rows = [EPISODE.slice(f) for f in fields]
+        if any(b.start != a.stop for a, b in zip(rows, rows[1:])):
+            raise ValueError(f"the fields {fields} are not adjacent in the episode layout")
+        blocks.append((rows[0].start, rows[-1].stop))
+    size = math.prod(shape)
+    spacings = {b[0] - a[0] for a, b in zip(blocks, blocks[1:])}
+    if any(stop - start != size for start, stop in blocks) or len(spacings) > 1:
+        raise ValueError(f"the levels {levels} are not equally spaced blocks of {size} rows")
+    row, column = E.strides
+    inner = [row * math.prod(shape[k + 1 :]) for k in range(len(shape))]
+    spacing = spacings.pop() if spacings else size
+    return np.lib.stride_tricks.as_strided(
+        E[blocks[0][0] :], (len(levels), E.shape[1], *shape), (spacing * row, column, *inner)
+    )
 
 
 def hot_rows(config: EnvConfig) -> int:
@@ -92,15 +121,10 @@ class EpisodeTable:
         A, B = linear_model(config.params, dS, draws.inertia, draws.d_mu)
         amplitude, omega = draws.disturbance_amplitude, draws.disturbance_frequency
         zoh_transition(A, B, amplitude, omega, config.dt, phi, threads)
-        pieces = zoh_transition(A, B, amplitude, omega, config.dt / SERVO_SUBSTEPS,
-                                threads=threads, substeps=SERVO_SUBSTEPS, levels=2)  # fmt: skip
-        for suffix, plant in zip(("_sub", "_fine"), pieces):
-            E[EPISODE.slice("phi" + suffix)].reshape(5, 6, n).transpose(2, 0, 1)[:] = plant
-        maps = servo_maps(A, B, draws.actuator_frequency, servo.damping, config.dt,
-                          SERVO_SUBSTEPS, 3, threads)  # fmt: skip
-        for level, suffix in enumerate(("", "_sub", "_fine")):
-            rows("servo_free" + suffix)[:] = maps[level, :, 0]
-            rows("servo_saturated" + suffix)[:] = maps[level, :, 1]
+        zoh_transition(A, B, amplitude, omega, config.dt / SERVO_SUBSTEPS,
+                       level_view(E, PLANT_PIECES, (5, 6)), threads, SERVO_SUBSTEPS, 2)
+        servo_maps(A, B, draws.actuator_frequency, servo.damping, config.dt, SERVO_SUBSTEPS, 3,
+                   threads, level_view(E, SERVO_LEVELS, (2, 15)))  # fmt: skip
 
     def draws(self, E: np.ndarray) -> DrawBatch:
         """The draws behind columns ``E``."""

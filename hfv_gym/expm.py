@@ -268,8 +268,10 @@ def expm6_stack(Ms, out):
 #: Maps per iteration of the parallel loop (numba hoists the work arrays: one set per thread).
 ZOH_CHUNK = 64
 #: Maps computed side by side: the work arrays are ``(6, 6, ZOH_LANES)``, so every entry of a
-#: product is one loop over the lanes, which the compiler turns into vector instructions.
-ZOH_LANES = 16
+#: product is one loop over the lanes, which the compiler turns into vector instructions. Each
+#: such loop pays a fixed cost (its aliasing checks): 64 lanes built the servo's and the
+#: plant's maps in about 0.7 of the time 16 did, the same bits (docs/performance.md).
+ZOH_LANES = 64
 
 
 @nb.njit(cache=True)  # called, not inlined: it is used many times, and compiling inlined
@@ -337,9 +339,10 @@ def _exponential_lanes(M, W, d, inv_d, squarings, acc, lanes, general, Y):
     same operations in the same order (the same bits). Each lane is balanced (``general``: the
     Parlett-Reinsch sweeps, else the plant's structured balancing), scaled and squared as
     :func:`_expm6` does it alone (a lane that needs fewer squarings than another keeps its
-    value); the Taylor polynomial is summed for every lane at once. ``W`` ``(8, 6, 6,
-    ZOH_LANES)`` holds X, X2, X3, X4, P, T and a squaring's product (``W[7]`` is spare); its
-    structural zeros are never written, so it must start zeroed."""
+    value); the Taylor polynomial is summed for every lane at once. ``W`` ``(8, 6, 6, lanes or
+    more)`` holds X, X2, X3, X4, P, T and a squaring's product (``W[7]`` is spare; after the
+    exponential :func:`_powers_lanes` uses ``W[5:8]``); its structural zeros are never
+    written, so it must start zeroed."""
     c = _TAYLOR
     X, X2, X3, X4, P, T, T2 = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
     if general:
@@ -370,28 +373,47 @@ def _exponential_lanes(M, W, d, inv_d, squarings, acc, lanes, general, Y):
 
 
 @nb.njit(cache=True, inline="always")
-def _powers_lanes(Lv, p, base, tmp, lanes):
+def _free_buffer(a, b):
+    """The first of the work buffers 5, 6, 7 of ``W`` that is neither ``a`` nor ``b``."""
+    k = 5
+    while k == a or k == b:
+        k += 1
+    return k
+
+
+@nb.njit(cache=True, inline="always")
+def _powers_lanes(Lv, p, W, lanes):
     """``Lv[level] = Lv[level - 1]**p`` (``p >= 1``) for every level after the first, lane by
-    lane, by binary powering (four products for ``p = 10``); ``base`` and ``tmp`` are work
-    arrays."""
+    lane, by binary powering (four products for ``p = 10``). The squares and the partial
+    products go to the work buffers ``W[5:8]`` in turn, the last product straight to
+    ``Lv[level]``: no copies, the same products in the same order."""
     for level in range(1, Lv.shape[0]):
-        R = Lv[level]
-        _copy_lanes(Lv[level - 1], base, lanes)
+        base = Lv[level - 1]
+        base_k = -1  # -1: the input level
+        result = Lv[level]
+        result_k = -2  # -2: no factor yet; -3: in Lv[level]
         q = p
-        first_factor = True
         while True:
             if q & 1:
-                if first_factor:
-                    _copy_lanes(base, R, lanes)
-                    first_factor = False
+                if result_k == -2:  # the first factor, by reference
+                    result = base
+                    result_k = base_k
                 else:
-                    _matmul6_lanes(R, base, tmp, lanes)
-                    _copy_lanes(tmp, R, lanes)
+                    last = (q >> 1) == 0
+                    k = _free_buffer(base_k, result_k)
+                    dest = Lv[level] if last else W[k]
+                    _matmul6_lanes(result, base, dest, lanes)
+                    result = dest
+                    result_k = -3 if last else k
             q >>= 1
             if q == 0:
                 break
-            _matmul6_lanes(base, base, tmp, lanes)
-            _copy_lanes(tmp, base, lanes)
+            k = _free_buffer(base_k, result_k)
+            _matmul6_lanes(base, base, W[k], lanes)
+            base = W[k]
+            base_k = k
+        if result_k != -3:  # p a power of two: the result is a square or the input
+            _copy_lanes(result, Lv[level], lanes)
 
 
 def _zoh_maps(A, B, amplitude, omega, h, p, out):
@@ -404,14 +426,15 @@ def _zoh_maps(A, B, amplitude, omega, h, p, out):
     ``out`` (rows of the episode table)."""
     n = A.shape[0]
     levels = out.shape[0]
+    width = min(ZOH_LANES, n)  # a lone episode's work arrays are a lane wide
     for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
-        M = np.zeros((6, 6, ZOH_LANES))
-        W = np.zeros((8, 6, 6, ZOH_LANES))
-        Lv = np.zeros((levels, 6, 6, ZOH_LANES))
-        d = np.empty((6, ZOH_LANES))
-        inv_d = np.empty((6, ZOH_LANES))
-        squarings = np.empty(ZOH_LANES, dtype=np.int64)
-        acc = np.empty((3, ZOH_LANES))
+        M = np.zeros((6, 6, width))
+        W = np.zeros((8, 6, 6, width))
+        Lv = np.zeros((levels, 6, 6, width))
+        d = np.empty((6, width))
+        inv_d = np.empty((6, width))
+        squarings = np.empty(width, dtype=np.int64)
+        acc = np.empty((3, width))
         stop = min(n, (chunk + 1) * ZOH_CHUNK)
         for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
             lanes = min(ZOH_LANES, stop - first)
@@ -425,7 +448,7 @@ def _zoh_maps(A, B, amplitude, omega, h, p, out):
                 M[3, 4, l] = omega[b] * h
                 M[4, 3, l] = -omega[b] * h
             _exponential_lanes(M, W, d, inv_d, squarings, acc, lanes, False, Lv[0])
-            _powers_lanes(Lv, p, W[6], W[7], lanes)
+            _powers_lanes(Lv, p, W, lanes)
             for level in range(levels):  # out's level 0 is the longest
                 Y = Lv[levels - 1 - level]
                 for l in range(lanes):
@@ -457,14 +480,15 @@ def _servo_maps(A, B, omega_n, zeta, h, p, out):
     time."""
     n = A.shape[0]
     levels = out.shape[0]
+    width = min(ZOH_LANES, n)  # a lone episode's work arrays are a lane wide
     for chunk in nb.prange((n + ZOH_CHUNK - 1) // ZOH_CHUNK):  # a plain range on one thread
-        d = np.empty((6, ZOH_LANES))
-        inv_d = np.empty((6, ZOH_LANES))
-        squarings = np.empty(ZOH_LANES, dtype=np.int64)
-        acc = np.empty((3, ZOH_LANES))
-        M = np.zeros((6, 6, ZOH_LANES))
-        W = np.zeros((8, 6, 6, ZOH_LANES))
-        Lv = np.zeros((levels, 6, 6, ZOH_LANES))
+        d = np.empty((6, width))
+        inv_d = np.empty((6, width))
+        squarings = np.empty(width, dtype=np.int64)
+        acc = np.empty((3, width))
+        M = np.zeros((6, 6, width))
+        W = np.zeros((8, 6, 6, width))
+        Lv = np.zeros((levels, 6, 6, width))
         stop = min(n, (chunk + 1) * ZOH_CHUNK)
         for first in range(chunk * ZOH_CHUNK, stop, ZOH_LANES):
             lanes = min(ZOH_LANES, stop - first)
@@ -486,7 +510,7 @@ def _servo_maps(A, B, omega_n, zeta, h, p, out):
                         M[4, 5, l] = damping * h
                     M[4, 4, l] = -damping * h
                 _exponential_lanes(M, W, d, inv_d, squarings, acc, lanes, True, Lv[0])
-                _powers_lanes(Lv, p, W[6], W[7], lanes)
+                _powers_lanes(Lv, p, W, lanes)
                 for level in range(levels):  # out's level 0 is the longest
                     Y = Lv[levels - 1 - level]
                     for l in range(lanes):

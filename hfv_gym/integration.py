@@ -105,7 +105,7 @@ def zoh_transition(A, B, amplitude, omega, dt: float, out=None, threads: int = 1
 
 
 def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: int = 1,
-               threads: int = 1) -> np.ndarray:  # fmt: skip
+               threads: int = 1, out=None) -> np.ndarray:  # fmt: skip
     """The exact maps of the servo's two modes over ``h``, ``h / substeps``, ...,
     ``h / substeps**(levels - 1)`` s (:mod:`hfv_gym.actuator`), for the plant ``A``
     ``(n, 3, 3)``, ``B`` ``(n, 3, 1)`` driven by the deflection; ``omega_n`` ``(n,)``.
@@ -121,7 +121,8 @@ def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: 
     servo, so the parts add. Only the shortest level is an exponential; each longer one is the
     ``substeps``-th power of the next shorter, the same map to round-off for fewer products: a
     new episode's maps are most of its cost. Computed by :func:`hfv_gym.expm.servo_maps_lanes`,
-    16 episodes side by side, on ``threads`` threads.
+    ``ZOH_LANES`` episodes side by side, on ``threads`` threads, into ``out`` if given (a float64
+    ``(levels, n, 2, 15)`` array or view, such as rows of the episode table).
     """
     from hfv_gym.expm import servo_maps_lanes
 
@@ -129,7 +130,11 @@ def servo_maps(A, B, omega_n, zeta: float, h: float, substeps: int = 1, levels: 
     A = np.require(A, np.float64, ["C"])
     n = len(A)
     w = np.require(np.broadcast_to(np.asarray(omega_n, dtype=float), (n,)), np.float64, ["C"])
-    out = np.empty((levels, n, 2, 15))
+    shape = (levels, n, 2, 15)
+    if out is not None and (out.shape != shape or out.dtype != np.float64):
+        raise ValueError(f"out must be float64 of shape {shape}, got {out.dtype} {out.shape}")
+    if out is None:
+        out = np.empty(shape)
     servo_maps_lanes(A, np.require(B, np.float64, ["C"]), w, zeta, h / substeps ** (levels - 1),
                      substeps, out, threads)  # fmt: skip
     return out
