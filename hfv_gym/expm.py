@@ -451,9 +451,9 @@ def _zoh_maps(A, B, amplitude, omega, h, p, out):
             _powers_lanes(Lv, p, W, lanes)
             for level in range(levels):  # out's level 0 is the longest
                 Y = Lv[levels - 1 - level]
-                for l in range(lanes):
-                    for i in range(5):
-                        for j in range(6):
+                for i in range(5):  # the lanes innermost: rows of the episode table
+                    for j in range(6):
+                        for l in range(lanes):
                             out[level, first + l, i, j] = Y[i, j, l]
 
 
@@ -512,19 +512,27 @@ def _servo_maps(A, B, omega_n, zeta, h, p, out):
                 _exponential_lanes(M, W, d, inv_d, squarings, acc, lanes, True, Lv[0])
                 _powers_lanes(Lv, p, W, lanes)
                 for level in range(levels):  # out's level 0 is the longest
+                    o = out[level, first : first + lanes, mode]  # the lanes innermost
                     Y = Lv[levels - 1 - level]
                     for l in range(lanes):
-                        o = out[level, first + l, mode]
-                        o[0] = Y[3, 3, l]
-                        o[1] = Y[3, 4, l]
-                        o[2] = Y[4, 3, l]
-                        o[3] = Y[4, 4, l]
-                        o[4] = Y[3, 5, l]
-                        o[5] = Y[4, 5, l]
-                        for r in range(3):
-                            o[6 + 2 * r] = Y[r, 3, l]
-                            o[7 + 2 * r] = Y[r, 4, l]
-                            o[12 + r] = Y[r, 5, l]
+                        o[l, 0] = Y[3, 3, l]
+                    for l in range(lanes):
+                        o[l, 1] = Y[3, 4, l]
+                    for l in range(lanes):
+                        o[l, 2] = Y[4, 3, l]
+                    for l in range(lanes):
+                        o[l, 3] = Y[4, 4, l]
+                    for l in range(lanes):
+                        o[l, 4] = Y[3, 5, l]
+                    for l in range(lanes):
+                        o[l, 5] = Y[4, 5, l]
+                    for r in range(3):
+                        for l in range(lanes):
+                            o[l, 6 + 2 * r] = Y[r, 3, l]
+                        for l in range(lanes):
+                            o[l, 7 + 2 * r] = Y[r, 4, l]
+                        for l in range(lanes):
+                            o[l, 12 + r] = Y[r, 5, l]
 
 
 _servo_batch = Batched(_servo_maps, "servo_maps", per_thread=2 * ZOH_CHUNK)
