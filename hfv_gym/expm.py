@@ -471,6 +471,15 @@ def zoh_maps(A, B, amplitude, omega, h: float, out, threads: int = 1, p: int = 1
 # -- the servo's mode maps ---------------------------------------------------------------------
 
 
+#: Where the 15 entries the step reads per mode sit in the servo-and-plant exponential, in the
+#: order of ``layouts.EPISODE``'s servo fields: the servo's F (row-major 2 x 2) and f, then the
+#: plant's P (row-major 3 x 2) and p.
+_SERVO_ENTRIES = np.array(
+    [(3, 3), (3, 4), (4, 3), (4, 4), (3, 5), (4, 5), (0, 3), (0, 4), (1, 3), (1, 4), (2, 3), (2, 4),
+     (0, 5), (1, 5), (2, 5)]  # fmt: skip
+)
+
+
 def _servo_maps(A, B, omega_n, zeta, h, p, out):
     """``out`` ``(levels, n, 2, 15)``: :func:`hfv_gym.integration.servo_maps`'s maps for ``A``
     ``(n, 3, 3)``, ``B`` ``(n, 3, 1)``, ``omega_n`` ``(n,)``, ``h`` the shortest level's time:
@@ -514,25 +523,11 @@ def _servo_maps(A, B, omega_n, zeta, h, p, out):
                 for level in range(levels):  # out's level 0 is the longest
                     o = out[level, first : first + lanes, mode]  # the lanes innermost
                     Y = Lv[levels - 1 - level]
-                    for l in range(lanes):
-                        o[l, 0] = Y[3, 3, l]
-                    for l in range(lanes):
-                        o[l, 1] = Y[3, 4, l]
-                    for l in range(lanes):
-                        o[l, 2] = Y[4, 3, l]
-                    for l in range(lanes):
-                        o[l, 3] = Y[4, 4, l]
-                    for l in range(lanes):
-                        o[l, 4] = Y[3, 5, l]
-                    for l in range(lanes):
-                        o[l, 5] = Y[4, 5, l]
-                    for r in range(3):
+                    for k in range(15):
+                        i = _SERVO_ENTRIES[k, 0]
+                        j = _SERVO_ENTRIES[k, 1]
                         for l in range(lanes):
-                            o[l, 6 + 2 * r] = Y[r, 3, l]
-                        for l in range(lanes):
-                            o[l, 7 + 2 * r] = Y[r, 4, l]
-                        for l in range(lanes):
-                            o[l, 12 + r] = Y[r, 5, l]
+                            o[l, k] = Y[i, j, l]
 
 
 _servo_batch = Batched(_servo_maps, "servo_maps", per_thread=2 * ZOH_CHUNK)
